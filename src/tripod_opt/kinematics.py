@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from tripod_opt.model import LegGeometry, Robot
@@ -42,9 +43,7 @@ def hip_position(leg: LegGeometry, pose: np.ndarray) -> np.ndarray:
 
 def foot_position(leg: LegGeometry, pose: np.ndarray, q_leg: np.ndarray) -> np.ndarray:
     """Paper eq. (1): world (x, y) of the foot tip, metres."""
-    phi1 = pose[2] + leg.hip_angle_rad + q_leg[0]
-    phi2 = phi1 + q_leg[1]
-    return hip_position(leg, pose) + leg.thigh_m * unit(phi1) + leg.shank_m * unit(phi2)
+    return np.array(fk_core(leg, pose, q_leg[0], q_leg[1]), dtype=float)
 
 
 def reach_bounds_m(leg: LegGeometry) -> tuple[float, float]:
@@ -69,15 +68,8 @@ def inverse_kinematics(
             f"leg {leg_number}: foothold ({foot_xy[0]:.4f}, {foot_xy[1]:.4f}) m is {dist * 1e3:.2f} mm from the hip,"
             f" outside the reachable annulus [{inner * 1e3:.2f}, {outer * 1e3:.2f}] mm"
         )
-    c3 = (dist**2 - leg.thigh_m**2 - leg.shank_m**2) / (2.0 * leg.thigh_m * leg.shank_m)
-    c3 = float(np.clip(c3, -1.0, 1.0))
-    s3 = knee_sign * np.sqrt(1.0 - c3**2)
-    q3 = float(np.arctan2(s3, c3))
-    q2 = np.arctan2(rel[1], rel[0]) - pose[2] - leg.hip_angle_rad - np.arctan2(
-        leg.shank_m * s3, leg.thigh_m + leg.shank_m * c3
-    )
-    q2 = float(np.arctan2(np.sin(q2), np.cos(q2)))
-    return np.array([q2, q3])
+    q2, q3 = ik_core(leg, pose, foot_xy, knee_sign)
+    return np.array([np.arctan2(np.sin(q2), np.cos(q2)), q3], dtype=float)
 
 
 def check_joint_limits(robot: Robot, leg_index: int, q_leg: np.ndarray) -> None:
@@ -109,29 +101,11 @@ def leg_rates(
     foot_d: np.ndarray | None = None,
     foot_dd: np.ndarray | None = None,
 ) -> LegRates:
-    """Joint rates that give the foot the world velocity/acceleration `foot_d`, `foot_dd` (zero: stance).
-
-    Differentiates eq. (1) in absolute link angles φ1, φ2:
-    ṗ = ḃ + θ̇_b r u⊥(θ_b+θ1) + L1 u⊥(φ1) φ̇1 + L2 u⊥(φ2) φ̇2, and once more for p̈.
-    """
-    foot_d = np.zeros(2) if foot_d is None else np.asarray(foot_d, dtype=float)
-    foot_dd = np.zeros(2) if foot_dd is None else np.asarray(foot_dd, dtype=float)
-    psi = pose[2] + leg.hip_angle_rad
-    phi1 = psi + q_leg[0]
-    phi2 = phi1 + q_leg[1]
-    jac = np.column_stack((leg.thigh_m * unit_perp(phi1), leg.shank_m * unit_perp(phi2)))
-    hip_d = pose_d[:2] + pose_d[2] * leg.hip_radius_m * unit_perp(psi)
-    phi_d = np.linalg.solve(jac, foot_d - hip_d)
-    hip_dd = (
-        pose_dd[:2]
-        + pose_dd[2] * leg.hip_radius_m * unit_perp(psi)
-        - pose_d[2] ** 2 * leg.hip_radius_m * unit(psi)
-    )
-    centripetal = -leg.thigh_m * phi_d[0] ** 2 * unit(phi1) - leg.shank_m * phi_d[1] ** 2 * unit(phi2)
-    phi_dd = np.linalg.solve(jac, foot_dd - hip_dd - centripetal)
-    qd = np.array([phi_d[0] - pose_d[2], phi_d[1] - phi_d[0]])
-    qdd = np.array([phi_dd[0] - pose_dd[2], phi_dd[1] - phi_dd[0]])
-    return LegRates(qd=qd, qdd=qdd)
+    """Joint rates that give the foot the world velocity/acceleration `foot_d`, `foot_dd` (zero: stance)."""
+    foot_d = (0.0, 0.0) if foot_d is None else tuple(foot_d)
+    foot_dd = (0.0, 0.0) if foot_dd is None else tuple(foot_dd)
+    qd2, qd3, qdd2, qdd3 = rates_core(leg, pose, pose_d, pose_dd, q_leg[0], q_leg[1], foot_d, foot_dd)
+    return LegRates(qd=np.array([qd2, qd3], dtype=float), qdd=np.array([qdd2, qdd3], dtype=float))
 
 
 def foot_rates(
@@ -139,19 +113,107 @@ def foot_rates(
     q_leg: np.ndarray, q_leg_d: np.ndarray, q_leg_dd: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """World velocity (m/s) and acceleration (m/s²) of the foot: the forward map of `leg_rates`."""
+    vel, acc = foot_rates_core(leg, pose, pose_d, pose_dd, *q_leg, *q_leg_d, *q_leg_dd)
+    return np.array(vel, dtype=float), np.array(acc, dtype=float)
+
+
+# --- backend-generic core ---------------------------------------------------------------------
+# The same closed forms serve NumPy (baseline, analysis) and CasADi (the optimiser's stance legs,
+# whose joint angles are *defined* by this IK so that stance feet cannot slip). 2-vectors are
+# (x, y) tuples of scalars so that either library's scalars pass through unchanged.
+
+
+def _lib(*values):
+    symbolic = any(isinstance(v, (ca.SX, ca.MX)) for v in values)
+    return (ca.cos, ca.sin, ca.atan2, ca.sqrt) if symbolic else (np.cos, np.sin, np.arctan2, np.sqrt)
+
+
+def fk_core(leg: LegGeometry, pose, q2, q3):
+    """Paper eq. (1) on scalars: foot (x, y) for trunk pose (x_b, y_b, θ_b) and leg angles."""
+    cos, sin, _, _ = _lib(pose[2], q2, q3)
     psi = pose[2] + leg.hip_angle_rad
-    phi1 = psi + q_leg[0]
-    phi2 = phi1 + q_leg[1]
-    w1 = pose_d[2] + q_leg_d[0]
-    w2 = w1 + q_leg_d[1]
-    a1 = pose_dd[2] + q_leg_dd[0]
-    a2 = a1 + q_leg_dd[1]
-    r = leg.hip_radius_m
-    vel = pose_d[:2] + pose_d[2] * r * unit_perp(psi) + leg.thigh_m * w1 * unit_perp(phi1) + leg.shank_m * w2 * unit_perp(phi2)
+    phi1 = psi + q2
+    phi2 = phi1 + q3
+    r, l1, l2 = leg.hip_radius_m, leg.thigh_m, leg.shank_m
+    return (
+        pose[0] + r * cos(psi) + l1 * cos(phi1) + l2 * cos(phi2),
+        pose[1] + r * sin(psi) + l1 * sin(phi1) + l2 * sin(phi2),
+    )
+
+
+def hip_to_foot_core(leg: LegGeometry, pose, foot):
+    """Hip-to-foot vector (x, y) in the world frame."""
+    cos, sin, _, _ = _lib(pose[2])
+    psi = pose[2] + leg.hip_angle_rad
+    return (foot[0] - pose[0] - leg.hip_radius_m * cos(psi), foot[1] - pose[1] - leg.hip_radius_m * sin(psi))
+
+
+def ik_core(leg: LegGeometry, pose, foot, knee_sign: int):
+    """Paper eq. (2)–(3) on scalars, no reach check: (θ2, θ3) on the branch sign(θ3) = knee_sign."""
+    _, _, atan2, sqrt = _lib(pose[0], pose[1], pose[2], foot[0], foot[1])
+    rx, ry = hip_to_foot_core(leg, pose, foot)
+    l1, l2 = leg.thigh_m, leg.shank_m
+    c3 = (rx * rx + ry * ry - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    s3 = knee_sign * sqrt(1.0 - c3 * c3)
+    q3 = atan2(s3, c3)
+    q2 = atan2(ry, rx) - pose[2] - leg.hip_angle_rad - atan2(l2 * s3, l1 + l2 * c3)
+    return q2, q3
+
+
+def rates_core(leg: LegGeometry, pose, pose_d, pose_dd, q2, q3, foot_d=(0.0, 0.0), foot_dd=(0.0, 0.0)):
+    """Joint rates (θ̇2, θ̇3, θ̈2, θ̈3) giving the foot world velocity/acceleration foot_d, foot_dd.
+
+    Differentiates eq. (1) in absolute link angles φ1 = θ_b + θ1 + θ2, φ2 = φ1 + θ3:
+    ṗ = ḃ + θ̇_b r u⊥(ψ) + L1 u⊥(φ1) φ̇1 + L2 u⊥(φ2) φ̇2 (ψ = θ_b + θ1), and once more for p̈;
+    the 2×2 system is solved by Cramer's rule (determinant L1 L2 sin θ3: singular only with the leg straight).
+    """
+    cos, sin, _, _ = _lib(pose[2], q2, q3, pose_d[2], pose_dd[2])
+    r, l1, l2 = leg.hip_radius_m, leg.thigh_m, leg.shank_m
+    psi = pose[2] + leg.hip_angle_rad
+    phi1 = psi + q2
+    phi2 = phi1 + q3
+    # columns of the Jacobian d p / d(φ1, φ2)
+    j11, j21 = -l1 * sin(phi1), l1 * cos(phi1)
+    j12, j22 = -l2 * sin(phi2), l2 * cos(phi2)
+    det = j11 * j22 - j12 * j21
+
+    def solve(bx, by):
+        return (j22 * bx - j12 * by) / det, (-j21 * bx + j11 * by) / det
+
+    w1, w2 = solve(
+        foot_d[0] - pose_d[0] + pose_d[2] * r * sin(psi),
+        foot_d[1] - pose_d[1] - pose_d[2] * r * cos(psi),
+    )
+    hx = pose_dd[0] - pose_dd[2] * r * sin(psi) - pose_d[2] ** 2 * r * cos(psi)
+    hy = pose_dd[1] + pose_dd[2] * r * cos(psi) - pose_d[2] ** 2 * r * sin(psi)
+    cx = -l1 * w1**2 * cos(phi1) - l2 * w2**2 * cos(phi2)
+    cy = -l1 * w1**2 * sin(phi1) - l2 * w2**2 * sin(phi2)
+    e1, e2 = solve(foot_dd[0] - hx - cx, foot_dd[1] - hy - cy)
+    return w1 - pose_d[2], w2 - w1, e1 - pose_dd[2], e2 - e1
+
+
+def foot_rates_core(leg: LegGeometry, pose, pose_d, pose_dd, q2, q3, qd2, qd3, qdd2, qdd3):
+    """Foot world velocity and acceleration ((ẋ, ẏ), (ẍ, ÿ)): the forward map of `rates_core`."""
+    cos, sin, _, _ = _lib(pose[2], q2, q3, qd2, qd3, qdd2, qdd3)
+    r, l1, l2 = leg.hip_radius_m, leg.thigh_m, leg.shank_m
+    psi = pose[2] + leg.hip_angle_rad
+    phi1 = psi + q2
+    phi2 = phi1 + q3
+    w0, a0 = pose_d[2], pose_dd[2]
+    w1, a1 = w0 + qd2, a0 + qdd2
+    w2, a2 = w1 + qd3, a1 + qdd3
+    vel = (
+        pose_d[0] - w0 * r * sin(psi) - l1 * w1 * sin(phi1) - l2 * w2 * sin(phi2),
+        pose_d[1] + w0 * r * cos(psi) + l1 * w1 * cos(phi1) + l2 * w2 * cos(phi2),
+    )
     acc = (
-        pose_dd[:2]
-        + pose_dd[2] * r * unit_perp(psi) - pose_d[2] ** 2 * r * unit(psi)
-        + leg.thigh_m * (a1 * unit_perp(phi1) - w1**2 * unit(phi1))
-        + leg.shank_m * (a2 * unit_perp(phi2) - w2**2 * unit(phi2))
+        pose_dd[0]
+        - a0 * r * sin(psi) - w0**2 * r * cos(psi)
+        - l1 * (a1 * sin(phi1) + w1**2 * cos(phi1))
+        - l2 * (a2 * sin(phi2) + w2**2 * cos(phi2)),
+        pose_dd[1]
+        + a0 * r * cos(psi) - w0**2 * r * sin(psi)
+        + l1 * (a1 * cos(phi1) - w1**2 * sin(phi1))
+        + l2 * (a2 * cos(phi2) - w2**2 * sin(phi2)),
     )
     return vel, acc
