@@ -154,6 +154,8 @@ def ik_core(leg: LegGeometry, pose, foot, knee_sign: int):
     rx, ry = hip_to_foot_core(leg, pose, foot)
     l1, l2 = leg.thigh_m, leg.shank_m
     c3 = (rx * rx + ry * ry - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    if sqrt is np.sqrt:  # numeric: rounding on the annulus boundary can give |c3| slightly > 1 (NaN)
+        c3 = np.clip(c3, -1.0, 1.0)
     s3 = knee_sign * sqrt(1.0 - c3 * c3)
     q3 = atan2(s3, c3)
     q2 = atan2(ry, rx) - pose[2] - leg.hip_angle_rad - atan2(l2 * s3, l1 + l2 * c3)
