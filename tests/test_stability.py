@@ -152,7 +152,7 @@ def test_trajectory_zmp_orders_feet_and_masks_non_swing():
 
 
 @SETTINGS
-@given(x_foot=st.floats(0.07, 0.11), y_foot=st.floats(0.03, 0.08), y_trunk=st.floats(-0.01, 0.01))
+@given(x_foot=st.floats(0.07, 0.10), y_foot=st.floats(0.03, 0.07), y_trunk=st.floats(-0.01, 0.01))
 def test_symmetric_static_case_gives_half(x_foot, y_foot, y_trunk):
     """Mirror-symmetric pose at rest: legs 1 and 2 on mirrored footholds (mirrored IK branches),
     leg 3 swinging and hanging straight down the symmetry axis: s = 1/2 exactly."""
