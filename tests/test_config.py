@@ -1,0 +1,158 @@
+"""Experiment configuration: paper defaults, and every bad input named by its dotted field."""
+
+from __future__ import annotations
+
+import pytest
+
+from tripod_opt.config import Config, ConfigError, PhaseConfig, load_config, parse_config
+
+PAPER_PHASES = [{"swing_leg": 1, "duration_s": 2.0}, {"swing_leg": 2, "duration_s": 2.0},
+                {"swing_leg": 3, "duration_s": 2.0}]
+
+
+def _error(table: dict) -> ConfigError:
+    with pytest.raises(ConfigError) as err:
+        parse_config(table)
+    assert str(err.value).startswith(f"{err.value.field}: ")
+    return err.value
+
+
+def test_defaults_are_the_paper_values():
+    cfg = parse_config({})
+    assert cfg == Config()
+    g = cfg.gait
+    assert g.stride_m == 0.03
+    assert g.trunk_start_m == (0.0, 0.0)
+    assert g.footholds_m == ((0.09, 0.05), (-0.09, 0.05), (0.01, -0.11))
+    assert g.phases == (PhaseConfig(1, 2.0), PhaseConfig(2, 2.0), PhaseConfig(3, 2.0))
+    assert g.cycle_s == 6.0
+    assert cfg.baseline.blend_fraction == 0.25
+    assert cfg.output.dt_s == 0.01
+    assert cfg.robot.urdf == "" and cfg.urdf_path() is None
+    assert cfg.robot.knee_branch == (-1, 1, 1)
+    assert cfg.ocp.weights.acc_reg == 1e-6  # DESIGN.md numerical notes
+
+
+@pytest.mark.parametrize("table,field", [
+    ({"bogus": 1}, "bogus"),
+    ({"gait": {"stridem": 0.03}}, "gait.stridem"),
+    ({"ocp": {"trunk": {"colour": "red"}}}, "ocp.trunk.colour"),
+    ({"gait": {"phases": [{"swing_leg": 1, "duration_s": 2.0, "extra": 1}]}}, "gait.phases[0].extra"),
+])
+def test_unknown_key(table, field):
+    err = _error(table)
+    assert err.field == field
+    assert "unknown key" in err.reason
+
+
+@pytest.mark.parametrize("table,field", [
+    ({"gait": {"stride_m": "0.03"}}, "gait.stride_m"),
+    ({"gait": {"stride_m": True}}, "gait.stride_m"),
+    ({"gait": {"phases": [{"swing_leg": 1.0, "duration_s": 2.0}]}}, "gait.phases[0].swing_leg"),
+    ({"gait": {"footholds_m": [[0.09, 0.05], [-0.09, "x"], [0.01, -0.11]]}}, "gait.footholds_m[1][1]"),
+    ({"gait": {"footholds_m": 3}}, "gait.footholds_m"),
+    ({"output": {"animation": 1}}, "output.animation"),
+    ({"baseline": 0.25}, "baseline"),
+    ({"experiment": {"name": 7}}, "experiment.name"),
+])
+def test_wrong_type(table, field):
+    assert _error(table).field == field
+
+
+@pytest.mark.parametrize("duration", [0.0, -1.0])
+def test_non_positive_swing_duration(duration):
+    phases = [dict(p) for p in PAPER_PHASES]
+    phases[1]["duration_s"] = duration
+    err = _error({"gait": {"phases": phases}})
+    assert err.field == "gait.phases[1].duration_s"
+    assert "> 0" in err.reason
+
+
+def test_negative_transfer_duration():
+    phases = [PAPER_PHASES[0], {"swing_leg": 0, "duration_s": -0.5}, *PAPER_PHASES[1:]]
+    err = _error({"gait": {"phases": phases}})
+    assert err.field == "gait.phases[1].duration_s"
+    # a zero-length transfer phase is allowed
+    ok = parse_config({"gait": {"phases": [PAPER_PHASES[0], {"swing_leg": 0, "duration_s": 0.0}, *PAPER_PHASES[1:]]}})
+    assert ok.gait.phases[1] == PhaseConfig(0, 0.0)
+
+
+@pytest.mark.parametrize("legs", [[1, 1, 3], [1, 2], [1, 2, 3, 1], [3, 2, 2]])
+def test_each_leg_must_swing_once(legs):
+    err = _error({"gait": {"phases": [{"swing_leg": leg, "duration_s": 2.0} for leg in legs]}})
+    assert err.field == "gait.phases"
+    assert "exactly once" in err.reason
+
+
+def test_other_ranges():
+    assert _error({"gait": {"phases": [{"swing_leg": 4, "duration_s": 2.0}]}}).field == "gait.phases[0].swing_leg"
+    assert _error({"gait": {"stride_m": 0.0}}).field == "gait.stride_m"
+    assert _error({"baseline": {"blend_fraction": 0.6}}).field == "baseline.blend_fraction"
+    assert _error({"output": {"dt_s": 0.0}}).field == "output.dt_s"
+    assert _error({"robot": {"knee_branch": [1, 0, 1]}}).field == "robot.knee_branch[1]"
+    assert _error({"gait": {"footholds_m": [[0.09, 0.05], [-0.09, 0.05]]}}).field == "gait.footholds_m"
+
+
+def test_any_order_of_legs_is_accepted():
+    cfg = parse_config({"gait": {"phases": [{"swing_leg": 3, "duration_s": 1.0}, {"swing_leg": 0, "duration_s": 0.5},
+                                            {"swing_leg": 1, "duration_s": 1.5}, {"swing_leg": 2, "duration_s": 2.0}]}})
+    assert [p.swing_leg for p in cfg.gait.phases] == [3, 0, 1, 2]
+    assert cfg.gait.cycle_s == 5.0
+
+
+def test_load_config_from_toml(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(
+        """
+[experiment]
+name = "short_steps"
+
+[robot]
+urdf = "robots/other.urdf"
+
+[gait]
+stride_m = 0.02
+footholds_m = [[0.08, 0.04], [-0.08, 0.04], [0.0, -0.1]]
+
+[[gait.phases]]
+swing_leg = 1
+duration_s = 1.5
+
+[[gait.phases]]
+swing_leg = 0
+duration_s = 0.25
+
+[[gait.phases]]
+swing_leg = 2
+duration_s = 1.5
+
+[[gait.phases]]
+swing_leg = 3
+duration_s = 1.5
+"""
+    )
+    cfg = load_config(path)
+    assert cfg.source == str(path)
+    assert cfg.experiment.name == "short_steps"
+    assert cfg.gait.stride_m == 0.02
+    assert cfg.gait.footholds_m == ((0.08, 0.04), (-0.08, 0.04), (0.0, -0.1))
+    assert cfg.gait.phases == (PhaseConfig(1, 1.5), PhaseConfig(0, 0.25), PhaseConfig(2, 1.5), PhaseConfig(3, 1.5))
+    assert cfg.gait.cycle_s == pytest.approx(4.75)
+    assert cfg.urdf_path() == tmp_path / "robots" / "other.urdf"  # relative to the config file
+    assert cfg.baseline.blend_fraction == 0.25  # untouched sections keep the paper defaults
+
+
+def test_load_config_errors_name_the_file_or_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gait\nstride_m = 1\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(bad)
+    assert err.value.field == str(bad) and "TOML" in err.value.reason
+    with pytest.raises(ConfigError) as err:
+        load_config(tmp_path / "missing.toml")
+    assert err.value.field == str(tmp_path / "missing.toml")
+    typo = tmp_path / "typo.toml"
+    typo.write_text("[gait]\nstride = 0.03\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(typo)
+    assert err.value.field == "gait.stride"
