@@ -1,0 +1,576 @@
+"""Pinocchio dynamics inside CasADi: callbacks with analytical derivatives.
+
+The PyPI `pin` wheel ships no `pinocchio.casadi`, so CasADi reaches Pinocchio
+through `casadi.Callback` objects (STYLE.md "Our particular constraint"). This
+module is the only place that knows how.
+
+Design, and why:
+
+- One callback takes all M collocation points at once (inputs n×M, one column
+  per point) and loops over them inside: a CasADi callback call costs ≈25 µs by
+  itself, a Pinocchio call ≈1.5–5 µs, so one call per point would be dominated
+  by the overhead. Callbacks use `eval_buffer` (raw column-major nonzero
+  buffers, no DM allocation).
+- First derivatives are Pinocchio's analytical ones (`computeRNEADerivatives`,
+  `getFrameJacobian`, `jacobianCenterOfMass`); the q-dependence of the contact
+  term Jᵀf uses the kinematic Hessian of the foot points, built in closed form
+  from the same frame Jacobians (see `_point_hessians`).
+- Jacobians are block diagonal over points (column j of the inputs only acts on
+  column j of the outputs); both the Jacobian callbacks' output sparsity and
+  `get_jac_sparsity` say so, so CasADi's sparsity propagation (and IPOPT) see it.
+- Second derivatives (option `hessian=True`): the Jacobian callback has its own
+  Jacobian, from central finite differences of the analytical Jacobians in the
+  inputs the function is nonlinear in; blocks in the inputs it is affine in
+  (accelerations, forces) follow from the symmetry of second derivatives.
+  Pinocchio's Python bindings have no `computeRNEASecondOrderDerivatives`.
+- Derivatives use a copy of the robot's model with the planar base split into
+  three single-axis joints PX, PY, RZ: Pinocchio 4.1's `computeRNEADerivatives`
+  is wrong for the composite root joint of `model.load_robot` (the yaw column
+  of ∂τ/∂q and ∂τ/∂v), while values agree to machine precision. The split model
+  has the same q, v, frames and inertias; `PinocchioBridge` checks at
+  construction that it reproduces RNEA and the foot placements of the original.
+
+Every Callback is stored on the bridge: CasADi keeps only a raw pointer to the
+Python object, so a Function or solver built from a collected callback crashes.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from tripod_opt.model import Robot
+
+WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+FD_STEP = 1e-5  # relative step for the finite-difference second derivatives (truncation ~h², rounding ~eps/h)
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+@dataclass
+class CallStats:
+    """Calls, evaluated points and wall time [s] spent inside one kind of callback."""
+
+    calls: int = 0
+    points: int = 0
+    seconds: float = 0.0
+
+    def add(self, points: int, seconds: float) -> None:
+        self.calls += 1
+        self.points += points
+        self.seconds += seconds
+
+
+@dataclass
+class BridgeStats:
+    """Time spent inside the bridge's callbacks, by derivative order; `reset()` between solves."""
+
+    value: CallStats = field(default_factory=CallStats)
+    jacobian: CallStats = field(default_factory=CallStats)
+    hessian: CallStats = field(default_factory=CallStats)
+
+    def reset(self) -> None:
+        self.value, self.jacobian, self.hessian = CallStats(), CallStats(), CallStats()
+
+    @property
+    def total_seconds(self) -> float:
+        return self.value.seconds + self.jacobian.seconds + self.hessian.seconds
+
+    def by_order(self, order: int) -> CallStats:
+        return (self.value, self.jacobian, self.hessian)[order]
+
+    def as_dict(self) -> dict[str, dict[str, float]]:
+        return {name: vars(self.by_order(k)).copy() for k, name in enumerate(("value", "jacobian", "hessian"))}
+
+
+# --------------------------------------------------------------------------- Pinocchio side
+
+
+def split_planar_base(model: pin.Model) -> pin.Model:
+    """Copy of `model` whose 3-dof composite root joint is replaced by PX → PY → RZ joints.
+
+    Same configuration vector, inertias and frames (same frame ids); the two
+    extra joints carry no body. Needed because Pinocchio's derivative
+    algorithms mishandle the composite joint (module docstring).
+    """
+    if model.joints[1].nv != 3 or model.joints[1].shortname() != "JointModelComposite":
+        raise ValueError("split_planar_base: expected a 3-dof composite root joint (model.load_robot)")
+    split = pin.Model()
+    split.name = model.name
+    split.gravity = pin.Motion(model.gravity)
+    base_x = split.addJoint(0, pin.JointModelPX(), model.jointPlacements[1], "base_x")
+    base_y = split.addJoint(base_x, pin.JointModelPY(), pin.SE3.Identity(), "base_y")
+    base_yaw = split.addJoint(base_y, pin.JointModelRZ(), pin.SE3.Identity(), model.names[1])
+    split.appendBodyToJoint(base_yaw, model.inertias[1], pin.SE3.Identity())
+    shift = base_yaw - 1
+    for joint in range(2, model.njoints):
+        new = split.addJoint(
+            model.parents[joint] + shift, model.joints[joint], model.jointPlacements[joint], model.names[joint]
+        )
+        split.appendBodyToJoint(new, model.inertias[joint], pin.SE3.Identity())
+    for frame in list(model.frames)[1:]:
+        parent = frame.parentJoint + shift if frame.parentJoint > 0 else 0
+        # append_inertia=False: the bodies' inertias were appended to their joints above
+        copy = pin.Frame(frame.name, parent, frame.parentFrame, frame.placement, frame.type, frame.inertia)
+        split.addFrame(copy, False)
+    split.lowerPositionLimit = model.lowerPositionLimit.copy()
+    split.upperPositionLimit = model.upperPositionLimit.copy()
+    return split
+
+
+def check_same_dynamics(original: pin.Model, split: pin.Model, frame_ids: tuple[int, ...], seed: int = 0) -> None:
+    """Raise if `split` does not reproduce `original`'s `pin.rnea` and frame placements at a random state."""
+    rng = np.random.default_rng(seed)
+    q, v, a = (rng.uniform(-1.0, 1.0, original.nv) for _ in range(3))
+    d_orig, d_split = original.createData(), split.createData()
+    tau_error = np.abs(pin.rnea(original, d_orig, q, v, a) - pin.rnea(split, d_split, q, v, a)).max()
+    pin.framesForwardKinematics(original, d_orig, q)
+    pin.framesForwardKinematics(split, d_split, q)
+    place_error = max(np.abs(d_orig.oMf[f].homogeneous - d_split.oMf[f].homogeneous).max() for f in frame_ids)
+    if tau_error > 1e-10 or place_error > 1e-12:
+        raise ValueError(f"split base model differs: |Δτ| = {tau_error:.2e}, |Δplacement| = {place_error:.2e}")
+
+
+def _point_hessians(jac6: np.ndarray) -> np.ndarray:
+    """(M, F, 3, nv, nv) second derivatives ∂²p/∂q_k∂q_l of F frame origins p (world), from their Jacobians.
+
+    `jac6` (M, F, 6, nv) are `getFrameJacobian(..., LOCAL_WORLD_ALIGNED)`:
+    rows 0–2 the origin's linear velocity, rows 3–5 the angular velocity,
+    zero columns for joints not supporting the frame. For a kinematic chain
+    ∂J_k/∂q_l = ω_min(k,l) × J_max(k,l) (the ancestor's axis turns the
+    descendant's column; the same closed form as Pinocchio's
+    `getJointKinematicHessian`), valid because joint indices increase along
+    every chain and the base coordinates are Euclidean (v = q̇).
+    """
+    linear, angular = jac6[:, :, :3, :], jac6[:, :, 3:, :]
+    # cross[m, f, :, a, b] = ω_a × J_b
+    cross = np.cross(angular[:, :, :, :, None], linear[:, :, :, None, :], axis=2)
+    idx = np.arange(jac6.shape[-1])
+    return cross[:, :, :, np.minimum.outer(idx, idx), np.maximum.outer(idx, idx)]
+
+
+class PointModel:
+    """A function evaluated independently at each of M points, with analytical Jacobians.
+
+    Inputs are arrays (M, n_i), the output is (M, n_out). Second derivatives
+    ∂²o/∂x∂y come from central differences of `jacobians` in the inputs
+    `fd_inputs`; the other blocks from the symmetry ∂²o/∂x∂y = (∂²o/∂y∂x)ᵀ,
+    from `exact_second_blocks`, or are structurally zero (`zero_second_blocks`).
+    """
+
+    name: str = ""
+    in_names: tuple[str, ...] = ()
+    in_dims: tuple[int, ...] = ()
+    out_name: str = ""
+    out_dim: int = 0
+    fd_inputs: tuple[int, ...] = (0,)  # q
+    zero_second_blocks: frozenset[tuple[int, int]] = frozenset()
+
+    def values(self, x: list[np.ndarray]) -> np.ndarray:
+        raise NotImplementedError
+
+    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
+        """One (M, n_out, n_i) block per input."""
+        raise NotImplementedError
+
+    def exact_second_blocks(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        """Blocks neither differenced nor obtained by symmetry (both inputs outside `fd_inputs`)."""
+        return {}
+
+    def second_block_is_zero(self, wrt_first: int, wrt_second: int) -> bool:
+        return (wrt_first, wrt_second) in self.zero_second_blocks
+
+    def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        """(M, n_out, n_x, n_y) blocks ∂²o/∂x∂y, keyed (x, y); all points at once."""
+        blocks: dict[tuple[int, int], np.ndarray] = {}
+        for y in self.fd_inputs:
+            per_column = []
+            for k in range(self.in_dims[y]):
+                step = FD_STEP * (1.0 + np.abs(x[y][:, k]))
+                plus = [xi.copy() for xi in x]
+                minus = [xi.copy() for xi in x]
+                plus[y][:, k] += step
+                minus[y][:, k] -= step
+                jac_plus, jac_minus = self.jacobians(plus), self.jacobians(minus)
+                per_column.append([(jp - jm) / (2.0 * step[:, None, None]) for jp, jm in zip(jac_plus, jac_minus)])
+            for wrt in range(len(x)):
+                blocks[(wrt, y)] = np.stack([col[wrt] for col in per_column], axis=-1)
+        others = [i for i in range(len(x)) if i not in self.fd_inputs]
+        for y in others:
+            for wrt in self.fd_inputs:
+                blocks[(wrt, y)] = np.swapaxes(blocks[(y, wrt)], 2, 3)
+        blocks.update(self.exact_second_blocks(x))
+        for key in [key for key in blocks if self.second_block_is_zero(*key)]:
+            del blocks[key]
+        return blocks
+
+
+class InverseDynamics(PointModel):
+    """τ_full = rnea(q, v, a) − Σ_i J_i(q)ᵀ f_i, f_i the wall's force on foot i (world x, y) [N].
+
+    Value: `pin.rnea` and `getFrameJacobian(LOCAL_WORLD_ALIGNED)` rows x, y.
+    Jacobian: `pin.computeRNEADerivatives` (∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a) minus the
+    contact term's q-derivative f·∂²p/∂q² (`_point_hessians`); ∂τ/∂f = −Jᵀ.
+    """
+
+    name = "inverse_dynamics"
+    in_names = ("q", "v", "a", "f")
+    out_name = "tau"
+    # τ is affine in (a, f) jointly, and M(q), J(q) do not depend on v
+    zero_second_blocks = frozenset({(2, 2), (2, 3), (3, 2), (3, 3), (2, 1), (1, 2), (3, 1), (1, 3)})
+
+    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...]):
+        self.model, self.data, self.feet = model, model.createData(), foot_frame_ids
+        self.in_dims = (model.nv, model.nv, model.nv, 2 * len(foot_frame_ids))
+        self.out_dim = model.nv
+
+    def values(self, x: list[np.ndarray]) -> np.ndarray:
+        q, v, a, f = x
+        model, data, feet = self.model, self.data, self.feet
+        tau = np.empty((q.shape[0], model.nv))
+        jac = np.empty((q.shape[0], len(feet), 2, model.nv))
+        for j in range(q.shape[0]):
+            tau[j] = pin.rnea(model, data, q[j], v[j], a[j])
+            pin.computeJointJacobians(model, data, q[j])
+            for i, frame in enumerate(feet):
+                jac[j, i] = pin.getFrameJacobian(model, data, frame, WORLD_ALIGNED)[:2]
+        return tau - np.einsum("mick,mic->mk", jac, f.reshape(-1, len(feet), 2))
+
+    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
+        q, v, a, f = x
+        model, data, feet = self.model, self.data, self.feet
+        m_count, nv = q.shape[0], model.nv
+        d_q, d_v, mass = (np.empty((m_count, nv, nv)) for _ in range(3))
+        jac = np.empty((m_count, len(feet), 6, nv))
+        for j in range(m_count):
+            # returns references into `data`: copy before the next call overwrites them
+            d_q[j], d_v[j], mass[j] = pin.computeRNEADerivatives(model, data, q[j], v[j], a[j])
+            # computeRNEADerivatives leaves data.J and data.oMi up to date for q[j]
+            for i, frame in enumerate(feet):
+                jac[j, i] = pin.getFrameJacobian(model, data, frame, WORLD_ALIGNED)
+        mass = np.triu(mass) + np.swapaxes(np.triu(mass, 1), 1, 2)  # Pinocchio fills the upper triangle only
+        forces = f.reshape(m_count, len(feet), 2)
+        d_q -= np.einsum("mic,mickl->mkl", forces, _point_hessians(jac)[:, :, :2])
+        d_f = -jac[:, :, :2, :].transpose(0, 3, 1, 2).reshape(m_count, nv, 2 * len(feet))
+        return [d_q, d_v, mass, d_f]
+
+    def exact_second_blocks(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        """∂²τ/∂v² exactly: ∂τ/∂v = ∂(C(q, v) v)/∂v is linear in v, so ∂²τ/∂v∂v_k = ∂τ/∂v at (q, e_k, 0)."""
+        q = x[0]
+        model, data, nv = self.model, self.data, self.model.nv
+        zero = np.zeros(nv)
+        unit = np.eye(nv)
+        out = np.empty((q.shape[0], nv, nv, nv))
+        for j in range(q.shape[0]):
+            for k in range(nv):
+                out[j, :, :, k] = pin.computeRNEADerivatives(model, data, q[j], unit[k], zero)[1]
+        return {(1, 1): out}
+
+
+class FootPositions(PointModel):
+    """World (x, y) of the feet, rows x1, y1, x2, y2, x3, y3 [m] (`framesForwardKinematics`, `getFrameJacobian`).
+
+    Second derivatives are exact (`_point_hessians`).
+    """
+
+    name = "foot_positions"
+    in_names = ("q",)
+    out_name = "p_feet"
+
+    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...]):
+        self.model, self.data, self.feet = model, model.createData(), foot_frame_ids
+        self.in_dims, self.out_dim = (model.nv,), 2 * len(foot_frame_ids)
+
+    def values(self, x: list[np.ndarray]) -> np.ndarray:
+        (q,) = x
+        out = np.empty((q.shape[0], len(self.feet), 2))
+        for j in range(q.shape[0]):
+            pin.framesForwardKinematics(self.model, self.data, q[j])
+            for i, frame in enumerate(self.feet):
+                out[j, i] = self.data.oMf[frame].translation[:2]
+        return out.reshape(q.shape[0], -1)
+
+    def frame_jacobians(self, q: np.ndarray) -> np.ndarray:
+        """(M, F, 6, nv) LOCAL_WORLD_ALIGNED frame Jacobians of the feet."""
+        jac = np.empty((q.shape[0], len(self.feet), 6, self.model.nv))
+        for j in range(q.shape[0]):
+            pin.computeJointJacobians(self.model, self.data, q[j])
+            for i, frame in enumerate(self.feet):
+                jac[j, i] = pin.getFrameJacobian(self.model, self.data, frame, WORLD_ALIGNED)
+        return jac
+
+    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
+        jac = self.frame_jacobians(x[0])
+        return [jac[:, :, :2, :].reshape(jac.shape[0], self.out_dim, self.model.nv)]
+
+    def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        hess = _point_hessians(self.frame_jacobians(x[0]))[:, :, :2]
+        return {(0, 0): hess.reshape(hess.shape[0], self.out_dim, self.model.nv, self.model.nv)}
+
+
+class FootVelocities(FootPositions):
+    """World (x, y) velocities of the feet, J(q) v [m/s]; ∂/∂q = Σ_k ∂²p/∂q∂q_k v_k (`_point_hessians`)."""
+
+    name = "foot_velocities"
+    in_names = ("q", "v")
+    out_name = "v_feet"
+    zero_second_blocks = frozenset({(1, 1)})  # linear in v
+
+    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...]):
+        super().__init__(model, foot_frame_ids)
+        self.in_dims = (model.nv, model.nv)
+
+    def values(self, x: list[np.ndarray]) -> np.ndarray:
+        q, v = x
+        jac = self.frame_jacobians(q)[:, :, :2, :].reshape(q.shape[0], self.out_dim, self.model.nv)
+        return np.einsum("mok,mk->mo", jac, v)
+
+    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
+        q, v = x
+        jac6 = self.frame_jacobians(q)
+        hess = _point_hessians(jac6)[:, :, :2].reshape(q.shape[0], self.out_dim, self.model.nv, self.model.nv)
+        d_q = np.einsum("mokl,mk->mol", hess, v)
+        return [d_q, jac6[:, :, :2, :].reshape(q.shape[0], self.out_dim, self.model.nv)]
+
+    second_derivatives = PointModel.second_derivatives
+
+
+class CenterOfMass(PointModel):
+    """World (x, y) of the centre of mass [m] (`pin.centerOfMass`, `pin.jacobianCenterOfMass`)."""
+
+    name = "center_of_mass"
+    in_names = ("q",)
+    out_name = "com"
+    out_dim = 2
+
+    def __init__(self, model: pin.Model):
+        self.model, self.data = model, model.createData()
+        self.in_dims = (model.nv,)
+
+    def values(self, x: list[np.ndarray]) -> np.ndarray:
+        (q,) = x
+        out = np.empty((q.shape[0], 2))
+        for j in range(q.shape[0]):
+            out[j] = pin.centerOfMass(self.model, self.data, q[j], False)[:2]
+        return out
+
+    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
+        (q,) = x
+        out = np.empty((q.shape[0], 2, self.model.nv))
+        for j in range(q.shape[0]):
+            out[j] = pin.jacobianCenterOfMass(self.model, self.data, q[j], False)[:2]
+        return [out]
+
+
+# --------------------------------------------------------------------------- CasADi side
+
+
+def _block_diagonal(n_points: int, n_rows: int, n_cols: int) -> ca.Sparsity:
+    """Sparsity of an (n_rows·M × n_cols·M) matrix with dense n_rows × n_cols blocks on the diagonal."""
+    return ca.kron(ca.Sparsity.diag(n_points), ca.Sparsity.dense(n_rows, n_cols))
+
+
+def _second_order_sparsity(n_points: int, n_out: int, n_x: int, n_y: int, numel_rows: bool) -> ca.Sparsity:
+    """Pattern of ∂vec(J_x)/∂y, J_x the block-diagonal Jacobian of the output w.r.t. x.
+
+    Rows index J_x's elements column-major over its full shape (`numel_rows`,
+    the layout of a Jacobian function's output) or its nonzeros (the layout of
+    `get_jac_sparsity`). Nonzeros come in the order [point][k of y][c of x][r of output].
+    """
+    j, k, c, r = np.ix_(np.arange(n_points), np.arange(n_y), np.arange(n_x), np.arange(n_out))
+    if numel_rows:
+        rows = (j * n_out + r) + (j * n_x + c) * (n_out * n_points)
+    else:
+        rows = (j * n_x + c) * n_out + r
+    cols = j * n_y + k
+    rows, cols = np.broadcast_arrays(rows, cols)
+    n_rows = n_out * n_points * n_x * n_points if numel_rows else n_out * n_x * n_points
+    return ca.Sparsity.triplet(n_rows, n_y * n_points, rows.ravel().tolist(), cols.ravel().tolist())
+
+
+class PointwiseCallback(ca.Callback):
+    """A `PointModel` at M points as a CasADi function; `order` 0 = value, 1 = Jacobian, 2 = its Jacobian.
+
+    Order 0: inputs (n_i × M), output (n_out × M).
+    Order 1 (CasADi's Jacobian layout): inputs as order 0 plus the nominal
+    output (unused, empty); one block-diagonal output ∂o/∂x_i per input.
+    Order 2: inputs as order 1 plus the nominal Jacobians (empty); outputs
+    ∂vec(∂o/∂x)/∂y for each Jacobian x and each order-1 input y.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        point_model: PointModel,
+        n_points: int,
+        stats: BridgeStats,
+        order: int = 0,
+        hessian: bool = True,
+        in_names: list[str] | None = None,
+        out_names: list[str] | None = None,
+    ):
+        ca.Callback.__init__(self)
+        self.point_model, self.n_points, self.stats = point_model, n_points, stats
+        self.order, self.hessian = order, hessian
+        self.children: list[PointwiseCallback] = []  # derivative callbacks: must live as long as this one
+        pm, n_inputs = point_model, len(point_model.in_dims)
+        self._in_sparsity = [ca.Sparsity.dense(n, n_points) for n in pm.in_dims]
+        if order >= 1:
+            self._in_sparsity.append(ca.Sparsity(pm.out_dim, n_points))
+        if order == 0:
+            self._out_sparsity = [ca.Sparsity.dense(pm.out_dim, n_points)]
+        else:
+            jac_sparsity = [_block_diagonal(n_points, pm.out_dim, n) for n in pm.in_dims]
+        if order == 1:
+            self._out_sparsity = jac_sparsity
+        if order == 2:
+            self._in_sparsity += [ca.Sparsity(s.size1(), s.size2()) for s in jac_sparsity]
+            self._second_pairs: list[tuple[int, int | None]] = [
+                (x, y) for x in range(n_inputs) for y in [*range(n_inputs), None]
+            ]
+            self._out_sparsity = [self._second_sparsity(x, y, numel_rows=True) for x, y in self._second_pairs]
+        self._in_names = in_names or [*pm.in_names, *(f"i{k}" for k in range(n_inputs, len(self._in_sparsity)))]
+        self._out_names = out_names or [pm.out_name if order == 0 else f"o{k}" for k in range(len(self._out_sparsity))]
+        self.construct(name, {})
+
+    def _second_sparsity(self, x: int, y: int | None, numel_rows: bool) -> ca.Sparsity:
+        pm, m = self.point_model, self.n_points
+        if y is None or pm.second_block_is_zero(x, y):
+            n_rows = pm.out_dim * m * pm.in_dims[x] * (m if numel_rows else 1)
+            return ca.Sparsity(n_rows, (pm.in_dims[y] if y is not None else pm.out_dim) * m)
+        return _second_order_sparsity(m, pm.out_dim, pm.in_dims[x], pm.in_dims[y], numel_rows)
+
+    # ---- CasADi interface
+    def get_n_in(self) -> int:
+        return len(self._in_sparsity)
+
+    def get_n_out(self) -> int:
+        return len(self._out_sparsity)
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return self._in_sparsity[i]
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return self._out_sparsity[i]
+
+    def get_name_in(self, i: int) -> str:
+        return self._in_names[i]
+
+    def get_name_out(self, i: int) -> str:
+        return self._out_names[i]
+
+    def has_jac_sparsity(self, oind: int, iind: int) -> bool:
+        return True
+
+    def get_jac_sparsity(self, oind: int, iind: int, symmetric: bool) -> ca.Sparsity:
+        """Pattern of ∂(output oind nonzeros)/∂(input iind nonzeros): block diagonal over points."""
+        pm, m, n_inputs = self.point_model, self.n_points, len(self.point_model.in_dims)
+        n_out_nz = self._out_sparsity[oind].nnz()
+        if iind >= n_inputs:  # nominal outputs: not read
+            return ca.Sparsity(n_out_nz, self._in_sparsity[iind].nnz())
+        if self.order == 0:
+            return _block_diagonal(m, pm.out_dim, pm.in_dims[iind])
+        if self.order == 1:
+            return self._second_sparsity(oind, iind, numel_rows=False)
+        # third derivatives are not provided, but the dependence is still point by point
+        return ca.kron(ca.Sparsity.diag(m), ca.Sparsity.dense(n_out_nz // m, pm.in_dims[iind]))
+
+    def has_jacobian(self) -> bool:
+        return self.order == 0 or (self.order == 1 and self.hessian)
+
+    def get_jacobian(self, name: str, inames: list[str], onames: list[str], opts: dict) -> ca.Function:
+        child = PointwiseCallback(
+            name, self.point_model, self.n_points, self.stats, self.order + 1, self.hessian, inames, onames
+        )
+        self.children.append(child)
+        return child
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg: list[memoryview | None], res: list[memoryview | None]) -> int:
+        start = time.perf_counter()
+        pm, m = self.point_model, self.n_points
+        # column-major n × M buffers are row-major M × n arrays: row j = point j; None = structurally zero input
+        x = [
+            np.zeros((m, n)) if arg[i] is None else np.frombuffer(arg[i], dtype=np.float64).reshape(m, n)
+            for i, n in enumerate(pm.in_dims)
+        ]
+        # None = output not requested; skip the work when nothing is
+        out = [None if r is None or len(r) == 0 else np.frombuffer(r, dtype=np.float64) for r in res]
+        if self.order == 0 and out[0] is not None:
+            out[0][:] = pm.values(x).ravel()
+        elif self.order == 1 and any(o is not None for o in out):
+            for o, block in zip(out, pm.jacobians(x)):
+                if o is not None:  # nonzeros of a block-diagonal matrix, column-major: [point][column][row]
+                    o[:] = block.transpose(0, 2, 1).ravel()
+        elif self.order == 2 and any(o is not None for o in out):
+            blocks = pm.second_derivatives(x)
+            for o, pair in zip(out, self._second_pairs):
+                if o is not None and pair in blocks:
+                    # nonzero order [point][k of y][c of x][r of output] (_second_order_sparsity)
+                    o[:] = blocks[pair].transpose(0, 3, 2, 1).ravel()
+        self.stats.by_order(self.order).add(m, time.perf_counter() - start)
+        return 0
+
+
+# --------------------------------------------------------------------------- public API
+
+
+class PinocchioBridge:
+    """Named CasADi functions of the robot's Pinocchio model, evaluated at M points (one column per point).
+
+    All functions map (n × M) inputs to (n_out × M) outputs column by column,
+    with exact block-diagonal Jacobians; with `hessian=True` their Jacobians
+    are differentiable too (IPOPT's exact Hessian), else use IPOPT's
+    `hessian_approximation = limited-memory`. Functions are cached per M and
+    the bridge owns every callback: keep the bridge alive as long as any
+    Function or solver built from it.
+    """
+
+    def __init__(self, robot: Robot, hessian: bool = True):
+        self.robot = robot
+        self.hessian = hessian
+        self.model = split_planar_base(robot.model)  # derivative-safe copy; robot.model is not touched
+        check_same_dynamics(robot.model, self.model, robot.foot_frame_ids)
+        self.stats = BridgeStats()
+        self._callbacks: dict[tuple[str, int], PointwiseCallback] = {}
+
+    @property
+    def total_mass_kg(self) -> float:
+        return self.robot.total_mass_kg
+
+    def _function(self, point_model_type: type, n_points: int, *args: object) -> PointwiseCallback:
+        key = (point_model_type.name, n_points)
+        if n_points < 1:
+            raise ValueError(f"n_points must be ≥ 1, got {n_points}")
+        if key not in self._callbacks:
+            point_model = point_model_type(self.model, *args)
+            self._callbacks[key] = PointwiseCallback(
+                f"{point_model.name}_{n_points}", point_model, n_points, self.stats, hessian=self.hessian
+            )
+        return self._callbacks[key]
+
+    def inverse_dynamics(self, n_points: int) -> ca.Function:
+        """(q, v, a, f) → τ_full (9 × M): rnea(q, v, a) − Σ_i J_foot_i(q)ᵀ f_i [N, N·m].
+
+        f rows fx1, fy1, fx2, fy2, fx3, fy3: world-frame force of the wall on foot i [N].
+        """
+        return self._function(InverseDynamics, n_points, self.robot.foot_frame_ids)
+
+    def foot_positions(self, n_points: int) -> ca.Function:
+        """q → (6 × M) world x, y of feet 1..3 [m]."""
+        return self._function(FootPositions, n_points, self.robot.foot_frame_ids)
+
+    def foot_velocities(self, n_points: int) -> ca.Function:
+        """(q, v) → (6 × M) world ẋ, ẏ of feet 1..3 [m/s]."""
+        return self._function(FootVelocities, n_points, self.robot.foot_frame_ids)
+
+    def center_of_mass(self, n_points: int) -> ca.Function:
+        """q → (2 × M) world x, y of the centre of mass [m]."""
+        return self._function(CenterOfMass, n_points)

@@ -1,0 +1,243 @@
+"""The CasADi–Pinocchio bridge against independent truth: direct Pinocchio calls and finite differences."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tripod_opt.bridge import PinocchioBridge
+from tripod_opt.model import load_robot
+
+WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+N_POINTS = 3
+FUNCTIONS = {  # name: per-point input sizes
+    "inverse_dynamics": (9, 9, 9, 6),
+    "foot_positions": (9,),
+    "foot_velocities": (9, 9),
+    "center_of_mass": (9,),
+}
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot()
+
+
+@pytest.fixture(scope="module")
+def bridge(robot):
+    return PinocchioBridge(robot)
+
+
+def random_inputs(dims: tuple[int, ...], n_points: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(-1.0, 1.0, (n, n_points)) for n in dims]
+
+
+# ---------------------------------------------------------------- references: direct Pinocchio calls on robot.model
+
+
+def reference(robot, name: str, x: list[np.ndarray]) -> np.ndarray:
+    model = robot.model
+    data = model.createData()
+    columns = []
+    for j in range(x[0].shape[1]):
+        q = x[0][:, j]
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        jac = [pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED)[:2] for fid in robot.foot_frame_ids]
+        if name == "inverse_dynamics":
+            v, a, f = (xi[:, j] for xi in x[1:])
+            tau = pin.rnea(model, data, q, v, a).copy()
+            columns.append(tau - sum(jac[i].T @ f[2 * i : 2 * i + 2] for i in range(3)))
+        elif name == "foot_positions":
+            columns.append(np.concatenate([data.oMf[fid].translation[:2] for fid in robot.foot_frame_ids]))
+        elif name == "foot_velocities":
+            columns.append(np.concatenate([jac_i @ x[1][:, j] for jac_i in jac]))
+        else:
+            columns.append(pin.centerOfMass(model, data, q)[:2].copy())
+    return np.stack(columns, axis=1)
+
+
+def evaluate(function: ca.Function, x: list[np.ndarray]) -> np.ndarray:
+    return np.array(function(*x))
+
+
+def flat(x: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate([xi.ravel(order="F") for xi in x])
+
+
+def unflat(z: np.ndarray, dims: tuple[int, ...], n_points: int) -> list[np.ndarray]:
+    out, start = [], 0
+    for n in dims:
+        out.append(z[start : start + n * n_points].reshape((n, n_points), order="F"))
+        start += n * n_points
+    return out
+
+
+def central_differences(fun, z: np.ndarray, step: float = 1e-6) -> np.ndarray:
+    columns = []
+    for k in range(z.size):
+        dz = np.zeros_like(z)
+        dz[k] = step
+        columns.append((fun(z + dz) - fun(z - dz)) / (2.0 * step))
+    return np.stack(columns, axis=1)
+
+
+def relative_error(actual: np.ndarray, expected: np.ndarray) -> float:
+    return float(np.abs(actual - expected).max() / max(np.abs(expected).max(), 1e-12))
+
+
+# ---------------------------------------------------------------- tests
+
+
+def test_split_base_model_reproduces_the_robot(robot, bridge):
+    x = random_inputs((9, 9, 9), 1, seed=11)
+    q, v, a = (xi[:, 0] for xi in x)
+    tau_robot = pin.rnea(robot.model, robot.model.createData(), q, v, a)
+    tau_split = pin.rnea(bridge.model, bridge.model.createData(), q, v, a)
+    np.testing.assert_allclose(tau_split, tau_robot, atol=1e-12)
+    assert [f.name for f in bridge.model.frames] == [f.name for f in robot.model.frames]
+    assert bridge.model.nq == bridge.model.nv == robot.model.nv
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_values_equal_direct_pinocchio_calls(robot, bridge, name):
+    x = random_inputs(FUNCTIONS[name], 4, seed=1)
+    got = evaluate(getattr(bridge, name)(4), x)
+    np.testing.assert_allclose(got, reference(robot, name, x), rtol=1e-12, atol=1e-12)
+
+
+def test_functions_are_cached_per_size(bridge):
+    assert bridge.inverse_dynamics(5) is bridge.inverse_dynamics(5)
+    assert bridge.inverse_dynamics(5) is not bridge.inverse_dynamics(6)
+    assert bridge.foot_positions(5) is not bridge.foot_velocities(5)
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_every_jacobian_block_equals_central_differences(bridge, name):
+    dims = FUNCTIONS[name]
+    function = getattr(bridge, name)(N_POINTS)
+    symbols = [ca.MX.sym(f"x{i}", n, N_POINTS) for i, n in enumerate(dims)]
+    out = function(*symbols)
+    jac = ca.Function("jacobian_blocks", symbols, [ca.jacobian(out, s) for s in symbols])
+    for seed in (2, 3):
+        x = random_inputs(dims, N_POINTS, seed)
+        blocks = [np.array(b) for b in jac.call(x)]
+        for i, block in enumerate(blocks):
+
+            def along_input(z, i=i, x=x):
+                moved = list(x)
+                moved[i] = z.reshape(x[i].shape, order="F")
+                return evaluate(function, moved).ravel(order="F")
+
+            expected = central_differences(along_input, x[i].ravel(order="F"))
+            assert relative_error(block, expected) <= 1e-6, (name, i, relative_error(block, expected))
+
+
+def test_contact_term_q_derivative_is_not_zero(bridge):
+    """The J(q)ᵀ f term must contribute to ∂τ/∂q (it is about as large as the RNEA part here)."""
+    function = bridge.inverse_dynamics(1)
+    x = random_inputs(FUNCTIONS["inverse_dynamics"], 1, seed=5)
+    q = ca.MX.sym("q", 9)
+    d_tau_dq = ca.Function("d", [q], [ca.jacobian(function(q, *x[1:]), q)])
+    with_force = np.array(d_tau_dq(x[0]))
+    without = np.array(ca.Function("d0", [q], [ca.jacobian(function(q, x[1], x[2], 0), q)])(x[0]))
+    assert np.abs(with_force - without).max() > 1e-3
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_jacobian_is_block_diagonal_over_points(bridge, name):
+    n_points = 5
+    dims = FUNCTIONS[name]
+    function = getattr(bridge, name)(n_points)
+    symbols = [ca.MX.sym(f"x{i}", n, n_points) for i, n in enumerate(dims)]
+    out = function(*symbols)
+    n_out = out.shape[0]
+    for s, n in zip(symbols, dims):
+        pattern = ca.jacobian(out, s).sparsity()
+        assert pattern.nnz() == n_points * n_out * n
+        expected = ca.kron(ca.Sparsity.diag(n_points), ca.Sparsity.dense(n_out, n))
+        assert pattern == expected
+    # and CasADi's sparsity propagation through the callback agrees (what nlpsol uses)
+    assert function.jac_sparsity(0, 0) == ca.kron(ca.Sparsity.diag(n_points), ca.Sparsity.dense(n_out, dims[0]))
+
+
+@pytest.mark.parametrize("name", FUNCTIONS)
+def test_hessian_equals_differences_of_the_gradient_of_a_weighted_sum(bridge, name):
+    dims = FUNCTIONS[name]
+    function = getattr(bridge, name)(N_POINTS)
+    symbols = [ca.MX.sym(f"x{i}", n, N_POINTS) for i, n in enumerate(dims)]
+    out = function(*symbols)
+    weights = np.random.default_rng(7).normal(size=out.shape)
+    z = ca.vertcat(*[ca.vec(s) for s in symbols])
+    weighted = ca.sum1(ca.sum2(weights * out))
+    gradient = ca.Function("g", symbols, [ca.gradient(weighted, z)])
+    hessian = ca.Function("h", symbols, [ca.hessian(weighted, z)[0]])
+    x = random_inputs(dims, N_POINTS, seed=8)
+    got = np.array(hessian(*x))
+    expected = central_differences(lambda zz: np.array(gradient(*unflat(zz, dims, N_POINTS))).ravel(), flat(x))
+    assert relative_error(got, expected) <= 1e-6
+    per_point = sum(dims)
+    assert hessian.sparsity_out(0).nnz() <= N_POINTS * per_point**2  # no coupling between points
+
+
+def test_without_hessian_the_jacobian_has_no_derivative(robot):
+    bridge = PinocchioBridge(robot, hessian=False)
+    q = ca.MX.sym("q", 9)
+    with pytest.raises(RuntimeError):
+        ca.hessian(ca.sumsqr(bridge.foot_positions(1)(q)), q)
+
+
+def test_structurally_zero_inputs_are_accepted(robot, bridge):
+    x = random_inputs(FUNCTIONS["inverse_dynamics"], 2, seed=9)
+    q = ca.MX.sym("q", 9, 2)
+    at_rest = ca.Function("g", [q], [bridge.inverse_dynamics(2)(q, ca.MX(9, 2), ca.MX(9, 2), ca.MX(6, 2))])
+    zeros = [np.zeros((9, 2)), np.zeros((9, 2)), np.zeros((6, 2))]
+    np.testing.assert_allclose(np.array(at_rest(x[0])), reference(robot, "inverse_dynamics", [x[0], *zeros]))
+
+
+def test_stats_count_calls_and_reset(robot):
+    bridge = PinocchioBridge(robot)
+    function = bridge.center_of_mass(4)
+    q = ca.MX.sym("q", 9, 4)
+    function(np.zeros((9, 4)))
+    ca.Function("j", [q], [ca.jacobian(function(q), q)])(np.zeros((9, 4)))
+    assert bridge.stats.value.calls == 1 and bridge.stats.value.points == 4
+    assert bridge.stats.jacobian.calls == 1 and bridge.stats.jacobian.seconds > 0.0
+    assert bridge.stats.hessian.calls == 0
+    bridge.stats.reset()
+    assert bridge.stats.total_seconds == 0.0 and bridge.stats.value.calls == 0
+
+
+def solve_base_balance(bridge: PinocchioBridge, hessian_approximation: str, n_points: int = 4) -> tuple[dict, dict]:
+    """Find accelerations a and nearby configurations q whose base rows of τ vanish for given v, f."""
+    rng = np.random.default_rng(4)
+    q_ref = rng.uniform(-0.5, 0.5, (9, n_points))
+    v = rng.uniform(-0.5, 0.5, (9, n_points))
+    f = rng.normal(scale=0.3, size=(6, n_points))
+    q, a = ca.MX.sym("q", 9, n_points), ca.MX.sym("a", 9, n_points)
+    tau = bridge.inverse_dynamics(n_points)(q, v, a, f)
+    feet = bridge.foot_positions(n_points)(q)
+    nlp = {
+        "x": ca.vertcat(ca.vec(q), ca.vec(a)),
+        "f": ca.sumsqr(a) + 100.0 * ca.sumsqr(q - q_ref) + 1e3 * ca.sumsqr(tau[3:, :]),
+        "g": ca.vertcat(ca.vec(tau[:3, :]), ca.vec(feet[1, :] - q_ref[1:2, :])),
+    }
+    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.hessian_approximation": hessian_approximation}
+    solver = ca.nlpsol("s", "ipopt", nlp, options)
+    solution = solver(x0=ca.vertcat(ca.vec(q_ref), np.zeros(9 * n_points)), lbg=0.0, ubg=0.0)
+    q_opt = np.array(solution["x"][: 9 * n_points]).reshape((9, n_points), order="F")
+    a_opt = np.array(solution["x"][9 * n_points :]).reshape((9, n_points), order="F")
+    residual = np.array(bridge.inverse_dynamics(n_points)(q_opt, v, a_opt, f))[:3]
+    return solver.stats(), {"residual": residual, "objective": float(solution["f"])}
+
+
+@pytest.mark.parametrize("hessian", [True, False])
+def test_ipopt_solves_with_the_bridge(robot, hessian):
+    bridge = PinocchioBridge(robot, hessian=hessian)
+    stats, result = solve_base_balance(bridge, "exact" if hessian else "limited-memory")
+    assert stats["success"], stats["return_status"]
+    assert np.abs(result["residual"]).max() < 1e-6
+    assert (bridge.stats.hessian.calls > 0) == hessian
