@@ -54,14 +54,19 @@ FD_STEP = 1e-5  # relative step for the finite-difference second derivatives (tr
 
 @dataclass
 class CallStats:
-    """Calls, evaluated points and wall time [s] spent inside one kind of callback."""
+    """Calls, evaluated points and wall time [s] spent inside one kind of callback.
+
+    `cached` counts the calls answered from the memo of the previous inputs (included in `calls`).
+    """
 
     calls: int = 0
+    cached: int = 0
     points: int = 0
     seconds: float = 0.0
 
-    def add(self, points: int, seconds: float) -> None:
+    def add(self, points: int, seconds: float, cached: bool = False) -> None:
         self.calls += 1
+        self.cached += int(cached)
         self.points += points
         self.seconds += seconds
 
@@ -136,6 +141,13 @@ def check_same_dynamics(original: pin.Model, split: pin.Model, frame_ids: tuple[
         raise ValueError(f"split base model differs: |Δτ| = {tau_error:.2e}, |Δplacement| = {place_error:.2e}")
 
 
+def _cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """u × w along axis 2 (the 3-vector axis of (M, F, 3, ...) arrays); explicit, several times faster than np.cross."""
+    u0, u1, u2 = u[:, :, 0], u[:, :, 1], u[:, :, 2]
+    w0, w1, w2 = w[:, :, 0], w[:, :, 1], w[:, :, 2]
+    return np.stack([u1 * w2 - u2 * w1, u2 * w0 - u0 * w2, u0 * w1 - u1 * w0], axis=2)
+
+
 def _point_hessians(jac6: np.ndarray) -> np.ndarray:
     """(M, F, 3, nv, nv) second derivatives ∂²p/∂q_k∂q_l of F frame origins p (world), from their Jacobians.
 
@@ -148,10 +160,25 @@ def _point_hessians(jac6: np.ndarray) -> np.ndarray:
     every chain and the base coordinates are Euclidean (v = q̇).
     """
     linear, angular = jac6[:, :, :3, :], jac6[:, :, 3:, :]
-    # cross[m, f, :, a, b] = ω_a × J_b
-    cross = np.cross(angular[:, :, :, :, None], linear[:, :, :, None, :], axis=2)
+    cross = _cross(angular[:, :, :, :, None], linear[:, :, :, None, :])  # [m, f, :, a, b] = ω_a × J_b
     idx = np.arange(jac6.shape[-1])
     return cross[:, :, :, np.minimum.outer(idx, idx), np.maximum.outer(idx, idx)]
+
+
+def _force_weighted_point_hessian(jac6: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """(M, nv, nv) Σ_i f_i · ∂²p_i/∂q² = ∂(Σ_i J_iᵀ f_i)/∂q, for world forces `forces` (M, F, 2) in the x, y plane.
+
+    Same closed form as `_point_hessians`, contracted with f first:
+    f·(ω_a × J_b) = (f × ω_a)·J_b, one batched matrix product instead of the full tensor.
+    """
+    m_count, n_feet, _, nv = jac6.shape
+    force3 = np.zeros((m_count, n_feet, 3, 1))
+    force3[:, :, :2, 0] = forces
+    turned = _cross(force3, jac6[:, :, 3:, :])  # [m, f, :, a] = f × ω_a
+    pairs = np.matmul(
+        turned.reshape(m_count, 3 * n_feet, nv).transpose(0, 2, 1), jac6[:, :, :3, :].reshape(m_count, 3 * n_feet, nv)
+    )  # [m, a, b] = Σ_f (f × ω_a)·J_b
+    return np.triu(pairs) + np.swapaxes(np.triu(pairs, 1), 1, 2)
 
 
 class PointModel:
@@ -215,7 +242,7 @@ class InverseDynamics(PointModel):
 
     Value: `pin.rnea` and `getFrameJacobian(LOCAL_WORLD_ALIGNED)` rows x, y.
     Jacobian: `pin.computeRNEADerivatives` (∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a) minus the
-    contact term's q-derivative f·∂²p/∂q² (`_point_hessians`); ∂τ/∂f = −Jᵀ.
+    contact term's q-derivative f·∂²p/∂q² (`_force_weighted_point_hessian`); ∂τ/∂f = −Jᵀ.
     """
 
     name = "inverse_dynamics"
@@ -228,34 +255,47 @@ class InverseDynamics(PointModel):
         self.model, self.data, self.feet = model, model.createData(), foot_frame_ids
         self.in_dims = (model.nv, model.nv, model.nv, 2 * len(foot_frame_ids))
         self.out_dim = model.nv
+        # the feet's frame Jacobians at the last q of `values`: the Jacobian at the same x (IPOPT's next call) reuses them
+        self._frame_jacobians: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _cached_frame_jacobians(self, q: np.ndarray) -> np.ndarray | None:
+        cache = self._frame_jacobians
+        return cache[1] if cache is not None and np.array_equal(cache[0], q) else None
 
     def values(self, x: list[np.ndarray]) -> np.ndarray:
         q, v, a, f = x
         model, data, feet = self.model, self.data, self.feet
+        rnea, joint_jacobians, frame_jacobian = pin.rnea, pin.computeJointJacobians, pin.getFrameJacobian  # hot loop
         tau = np.empty((q.shape[0], model.nv))
-        jac = np.empty((q.shape[0], len(feet), 2, model.nv))
-        for j in range(q.shape[0]):
-            tau[j] = pin.rnea(model, data, q[j], v[j], a[j])
-            pin.computeJointJacobians(model, data, q[j])
+        jac = np.empty((q.shape[0], len(feet), 6, model.nv))
+        for tau_j, jac_j, q_j, v_j, a_j in zip(tau, jac, q, v, a):
+            tau_j[:] = rnea(model, data, q_j, v_j, a_j)
+            joint_jacobians(model, data, q_j)
             for i, frame in enumerate(feet):
-                jac[j, i] = pin.getFrameJacobian(model, data, frame, WORLD_ALIGNED)[:2]
-        return tau - np.einsum("mick,mic->mk", jac, f.reshape(-1, len(feet), 2))
+                jac_j[i] = frame_jacobian(model, data, frame, WORLD_ALIGNED)
+        self._frame_jacobians = (q.copy(), jac)
+        return tau - np.einsum("mick,mic->mk", jac[:, :, :2], f.reshape(-1, len(feet), 2))
 
     def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
         q, v, a, f = x
         model, data, feet = self.model, self.data, self.feet
+        derivatives, frame_jacobian = pin.computeRNEADerivatives, pin.getFrameJacobian  # hot loop
         m_count, nv = q.shape[0], model.nv
         d_q, d_v, mass = (np.empty((m_count, nv, nv)) for _ in range(3))
-        jac = np.empty((m_count, len(feet), 6, nv))
-        for j in range(m_count):
-            # returns references into `data`: copy before the next call overwrites them
-            d_q[j], d_v[j], mass[j] = pin.computeRNEADerivatives(model, data, q[j], v[j], a[j])
-            # computeRNEADerivatives leaves data.J and data.oMi up to date for q[j]
-            for i, frame in enumerate(feet):
-                jac[j, i] = pin.getFrameJacobian(model, data, frame, WORLD_ALIGNED)
+        jac = self._cached_frame_jacobians(q)
+        if jac is not None:
+            for j, (q_j, v_j, a_j) in enumerate(zip(q, v, a)):
+                # returns references into `data`: copied here before the next call overwrites them
+                d_q[j], d_v[j], mass[j] = derivatives(model, data, q_j, v_j, a_j)
+        else:
+            jac = np.empty((m_count, len(feet), 6, nv))
+            for j, (q_j, v_j, a_j) in enumerate(zip(q, v, a)):
+                d_q[j], d_v[j], mass[j] = derivatives(model, data, q_j, v_j, a_j)
+                # computeRNEADerivatives leaves data.J and data.oMi up to date for q_j
+                for i, frame in enumerate(feet):
+                    jac[j, i] = frame_jacobian(model, data, frame, WORLD_ALIGNED)
         mass = np.triu(mass) + np.swapaxes(np.triu(mass, 1), 1, 2)  # Pinocchio fills the upper triangle only
-        forces = f.reshape(m_count, len(feet), 2)
-        d_q -= np.einsum("mic,mickl->mkl", forces, _point_hessians(jac)[:, :, :2])
+        d_q -= _force_weighted_point_hessian(jac, f.reshape(m_count, len(feet), 2))
         d_f = -jac[:, :, :2, :].transpose(0, 3, 1, 2).reshape(m_count, nv, 2 * len(feet))
         return [d_q, d_v, mass, d_f]
 
@@ -418,6 +458,7 @@ class PointwiseCallback(ca.Callback):
         self.point_model, self.n_points, self.stats = point_model, n_points, stats
         self.order, self.hessian = order, hessian
         self.children: list[PointwiseCallback] = []  # derivative callbacks: must live as long as this one
+        self._memo: tuple[list[np.ndarray], list[np.ndarray | None]] | None = None
         pm, n_inputs = point_model, len(point_model.in_dims)
         self._in_sparsity = [ca.Sparsity.dense(n, n_points) for n in pm.in_dims]
         if order >= 1:
@@ -493,6 +534,19 @@ class PointwiseCallback(ca.Callback):
     def has_eval_buffer(self) -> bool:
         return True
 
+    def _evaluate(self, x: list[np.ndarray]) -> list[np.ndarray | None]:
+        """Every output's nonzeros, flat, in CasADi's column-major order (None: structurally empty)."""
+        pm = self.point_model
+        if self.order == 0:
+            return [pm.values(x).ravel()]
+        if self.order == 1:  # block-diagonal nonzeros: [point][column][row]
+            return [np.ascontiguousarray(block.transpose(0, 2, 1)).ravel() for block in pm.jacobians(x)]
+        blocks = pm.second_derivatives(x)  # nonzero order [point][k of y][c of x][r of output]
+        return [
+            np.ascontiguousarray(blocks[pair].transpose(0, 3, 2, 1)).ravel() if pair in blocks else None
+            for pair in self._second_pairs
+        ]
+
     def eval_buffer(self, arg: list[memoryview | None], res: list[memoryview | None]) -> int:
         start = time.perf_counter()
         pm, m = self.point_model, self.n_points
@@ -501,21 +555,18 @@ class PointwiseCallback(ca.Callback):
             np.zeros((m, n)) if arg[i] is None else np.frombuffer(arg[i], dtype=np.float64).reshape(m, n)
             for i, n in enumerate(pm.in_dims)
         ]
-        # None = output not requested; skip the work when nothing is
+        # None = output not requested
         out = [None if r is None or len(r) == 0 else np.frombuffer(r, dtype=np.float64) for r in res]
-        if self.order == 0 and out[0] is not None:
-            out[0][:] = pm.values(x).ravel()
-        elif self.order == 1 and any(o is not None for o in out):
-            for o, block in zip(out, pm.jacobians(x)):
-                if o is not None:  # nonzeros of a block-diagonal matrix, column-major: [point][column][row]
-                    o[:] = block.transpose(0, 2, 1).ravel()
-        elif self.order == 2 and any(o is not None for o in out):
-            blocks = pm.second_derivatives(x)
-            for o, pair in zip(out, self._second_pairs):
-                if o is not None and pair in blocks:
-                    # nonzero order [point][k of y][c of x][r of output] (_second_order_sparsity)
-                    o[:] = blocks[pair].transpose(0, 3, 2, 1).ravel()
-        self.stats.by_order(self.order).add(m, time.perf_counter() - start)
+        if all(o is None for o in out):
+            return 0
+        # IPOPT evaluates f, g, ∇f and ∂g at the same x through separate CasADi functions: memoise the last inputs
+        hit = self._memo is not None and all(np.array_equal(xi, mi) for xi, mi in zip(x, self._memo[0]))
+        if not hit:
+            self._memo = ([xi.copy() for xi in x], self._evaluate(x))
+        for o, result in zip(out, self._memo[1]):
+            if o is not None and result is not None:
+                o[:] = result
+        self.stats.by_order(self.order).add(m, time.perf_counter() - start, cached=hit)
         return 0
 
 
