@@ -241,3 +241,30 @@ def test_ipopt_solves_with_the_bridge(robot, hessian):
     assert stats["success"], stats["return_status"]
     assert np.abs(result["residual"]).max() < 1e-6
     assert (bridge.stats.hessian.calls > 0) == hessian
+
+
+def test_memo_of_the_last_inputs_never_serves_stale_values(robot):
+    bridge = PinocchioBridge(robot)
+    function = bridge.inverse_dynamics(2)
+    first = random_inputs(FUNCTIONS["inverse_dynamics"], 2, seed=12)
+    second = random_inputs(FUNCTIONS["inverse_dynamics"], 2, seed=13)
+    for x in (first, second, second, first):
+        np.testing.assert_allclose(evaluate(function, x), reference(robot, "inverse_dynamics", x), atol=1e-12)
+    assert bridge.stats.value.calls == 4 and bridge.stats.value.cached == 1
+
+
+def test_jacobian_after_a_value_at_other_inputs_is_fresh(robot):
+    """The Jacobian reuses the frame Jacobians of the last value call only at the same q."""
+    dims = FUNCTIONS["inverse_dynamics"]
+    symbols = [ca.MX.sym(f"x{i}", n, 2) for i, n in enumerate(dims)]
+    x_value, x_jac = random_inputs(dims, 2, seed=14), random_inputs(dims, 2, seed=15)
+    results = []
+    for warm_up in (x_value, x_jac, None):
+        bridge = PinocchioBridge(robot)
+        function = bridge.inverse_dynamics(2)
+        if warm_up is not None:
+            evaluate(function, warm_up)
+        jacobian = ca.Function("j", symbols, [ca.jacobian(function(*symbols), ca.vertcat(*map(ca.vec, symbols)))])
+        results.append(np.array(jacobian(*x_jac)))
+    np.testing.assert_array_equal(results[0], results[2])
+    np.testing.assert_allclose(results[1], results[2], rtol=1e-13, atol=1e-15)

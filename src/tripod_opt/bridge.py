@@ -255,7 +255,7 @@ class InverseDynamics(PointModel):
         self.model, self.data, self.feet = model, model.createData(), foot_frame_ids
         self.in_dims = (model.nv, model.nv, model.nv, 2 * len(foot_frame_ids))
         self.out_dim = model.nv
-        # the feet's frame Jacobians at the last q of `values`: the Jacobian at the same x (IPOPT's next call) reuses them
+        # feet frame Jacobians at the last q of `values`, reused by the Jacobian at the same x (IPOPT's next call)
         self._frame_jacobians: tuple[np.ndarray, np.ndarray] | None = None
 
     def _cached_frame_jacobians(self, q: np.ndarray) -> np.ndarray | None:
