@@ -19,10 +19,14 @@ Design, and why:
   column j of the outputs); both the Jacobian callbacks' output sparsity and
   `get_jac_sparsity` say so, so CasADi's sparsity propagation (and IPOPT) see it.
 - Second derivatives (option `hessian=True`): the Jacobian callback has its own
-  Jacobian, from central finite differences of the analytical Jacobians in the
-  inputs the function is nonlinear in; blocks in the inputs it is affine in
-  (accelerations, forces) follow from the symmetry of second derivatives.
+  Jacobian, from central finite differences in q of the analytical Jacobians;
+  the other blocks follow from the symmetry of second derivatives, are exact
+  (∂²τ/∂v², τ being quadratic in v) or vanish (τ is affine in a and f).
   Pinocchio's Python bindings have no `computeRNEASecondOrderDerivatives`.
+  Foot positions get their exact Hessian from `_point_hessians`.
+- Each callback memoises its last inputs and outputs: IPOPT evaluates f, g, ∇f
+  and ∂g at the same x through separate CasADi functions, so most value calls
+  repeat the previous one.
 - Derivatives use a copy of the robot's model with the planar base split into
   three single-axis joints PX, PY, RZ: Pinocchio 4.1's `computeRNEADerivatives`
   is wrong for the composite root joint of `model.load_robot` (the yaw column
