@@ -112,7 +112,8 @@ class WeightsConfig:
 @dataclass(frozen=True)
 class OcpConfig:
     nodes_per_phase: int = 20
-    scheme: str = "hermite_simpson"
+    scheme: str = "hermite_simpson"  # or "linear_acceleration" (see transcription.py)
+    points_per_interval: int = 4  # uniform constraint points per interval (even: Simpson quadrature)
     start: str = "baseline"  # warm start
     hessian: str = "exact"  # "exact" (finite differences of the analytical Jacobians) or "limited-memory"
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
@@ -235,8 +236,10 @@ def validate(cfg: Config) -> None:
              f"must resolve the shortest swing phase (<= a quarter of it), got {cfg.output.dt_s}")
     o = cfg.ocp
     _require(o.nodes_per_phase >= 2, "ocp.nodes_per_phase", f"must be >= 2, got {o.nodes_per_phase}")
-    _require(o.scheme in ("hermite_simpson", "trapezoidal"), "ocp.scheme",
-             f"unknown scheme {o.scheme!r} (allowed: hermite_simpson, trapezoidal)")
+    _require(o.scheme in ("hermite_simpson", "linear_acceleration"), "ocp.scheme",
+             f"unknown scheme {o.scheme!r} (allowed: hermite_simpson, linear_acceleration)")
+    _require(o.points_per_interval >= 2 and o.points_per_interval % 2 == 0, "ocp.points_per_interval",
+             f"must be an even number >= 2, got {o.points_per_interval}")
     _require(o.start in ("baseline",), "ocp.start", f"unknown warm start {o.start!r} (allowed: baseline)")
     _require(o.hessian in ("exact", "limited-memory"), "ocp.hessian",
              f"must be 'exact' or 'limited-memory', got {o.hessian!r}")
