@@ -246,7 +246,8 @@ def validate(cfg: Config) -> None:
     _require(o.trunk.mode in ("paper", "free"), "ocp.trunk.mode", f"must be 'paper' or 'free', got {o.trunk.mode!r}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)
-        _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}", f"needs [lower, upper], got {list(bounds)}")
+        _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}",
+                 f"needs [lower, upper], got {list(bounds)}")
     for f in dataclasses.fields(WeightsConfig):
         w = getattr(o.weights, f.name)
         _require(w >= 0, f"ocp.weights.{f.name}", f"must be >= 0, got {w}")

@@ -15,7 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def lspb(q0: np.ndarray, qf: np.ndarray, duration_s: float, blend_s: float, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def lspb(
+    q0: np.ndarray, qf: np.ndarray, duration_s: float, blend_s: float, t: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration at time t ∈ [0, duration_s] (clamped)."""
     if duration_s <= 0:
         raise ValueError(f"lspb: duration_s must be > 0, got {duration_s}")

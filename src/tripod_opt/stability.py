@@ -70,6 +70,8 @@ def trajectory_zmp(swing_leg: np.ndarray, footholds: np.ndarray, contact_forces:
         if rows.size == 0:
             continue
         a, b = [i - 1 for i in (1, 2, 3) if i != leg]
-        z = zmp_on_support_line(footholds[rows, a], footholds[rows, b], contact_forces[rows, a], contact_forces[rows, b])
+        z = zmp_on_support_line(
+            footholds[rows, a], footholds[rows, b], contact_forces[rows, a], contact_forces[rows, b]
+        )
         s[rows], point[rows], margin[rows], length[rows] = z.s, z.point_m, z.margin_m, z.length_m
     return ZmpOnLine(s=s, point_m=point, margin_m=margin, length_m=length)
