@@ -62,6 +62,7 @@ class GaitConfig:
 @dataclass(frozen=True)
 class BaselineConfig:
     blend_fraction: float = 0.25  # LSPB blend time as a fraction of the swing phase
+    schedule: str = "paper"  # "paper": three swing phases of T/3 (Table 2); "experiment": the gait.phases
 
 
 @dataclass(frozen=True)
@@ -228,6 +229,8 @@ def validate(cfg: Config) -> None:
              f"each leg must swing exactly once per cycle, got swing legs {swung}")
     _require(0 < cfg.baseline.blend_fraction <= 0.5, "baseline.blend_fraction",
              f"must be in (0, 0.5], got {cfg.baseline.blend_fraction}")
+    _require(cfg.baseline.schedule in ("paper", "experiment"), "baseline.schedule",
+             f"must be 'paper' or 'experiment', got {cfg.baseline.schedule!r}")
     _require(cfg.stability.zmp_margin_m >= 0, "stability.zmp_margin_m",
              f"must be >= 0, got {cfg.stability.zmp_margin_m}")
     _require(cfg.reach.epsilon_m >= 0, "reach.epsilon_m", f"must be >= 0, got {cfg.reach.epsilon_m}")

@@ -124,7 +124,7 @@ def foot_rates(
 
 
 def _lib(*values):
-    symbolic = any(isinstance(v, (ca.SX, ca.MX)) for v in values)
+    symbolic = any(isinstance(v, (ca.SX, ca.MX, ca.DM)) for v in values)
     return (ca.cos, ca.sin, ca.atan2, ca.sqrt) if symbolic else (np.cos, np.sin, np.arctan2, np.sqrt)
 
 

@@ -1,0 +1,42 @@
+"""Command line: `tripod-opt run EXPERIMENT.toml` (and `tripod-opt check`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from tripod_opt.config import ConfigError, load_config
+from tripod_opt.experiment import EXIT_BAD_INPUT, Log, prepare, run_experiment
+from tripod_opt.kinematics import UnreachableError
+
+
+def get_argument_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="tripod-opt", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run an experiment and write results/<experiment>/")
+    run.add_argument("config", type=Path, help="experiment TOML file (see experiments/)")
+    run.add_argument("--results-dir", type=Path, default=Path("results"), help="parent folder of the results")
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    check = sub.add_parser("check", help="validate an experiment file without running it")
+    check.add_argument("config", type=Path)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = get_argument_parser().parse_args(argv)
+    try:
+        cfg = load_config(args.config)
+        if args.command == "check":
+            prepare(cfg)
+            print(f"{args.config}: ok")
+            return 0
+        log = Log(echo=None if args.quiet else print)
+        return run_experiment(cfg, args.results_dir, log)
+    except (ConfigError, UnreachableError, FileNotFoundError) as exc:
+        print(f"tripod-opt: {args.config}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,88 @@
+"""Infeasibility diagnosis: which constraint family, in which phase, when, by how much.
+
+When IPOPT cannot satisfy the gait OCP, the same problem is solved again in
+elastic form: every row of every switchable family gets a pair of slacks
+s⁺, s⁻ ≥ 0 with the penalty ρ Σ (s⁺ + s⁻) (an exact ℓ1 penalty: for ρ larger
+than the multipliers, the elastic optimum has zero slack wherever the
+original problem is feasible). The rows left with slack are the diagnosis.
+For the ZMP family the shortfall is also given in metres — the required
+margin minus the margin the elastic motion achieves — so it can be read
+against the baseline's ZMP figure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from tripod_opt.metrics import analyse_gait, zmp_min_margin_by_phase
+from tripod_opt.ocp import GaitOcp
+from tripod_opt.trajectory import sample_times
+
+SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
+
+
+@dataclass(frozen=True)
+class Shortfall:
+    family: str
+    phase: int
+    swing_leg: int
+    rows: int  # rows of this family and phase that needed slack
+    max_slack: float  # physical units of the family's rows
+    time_s: float  # when the largest slack occurs
+    label: str
+    zmp_shortfall_m: float | None = None  # ZMP only: required margin − achieved margin
+
+
+@dataclass(frozen=True)
+class Diagnosis:
+    status: str  # IPOPT status of the elastic solve
+    shortfalls: tuple[Shortfall, ...]
+
+    def as_dict(self) -> dict:
+        return {"elastic_status": self.status, "shortfalls": [asdict(s) for s in self.shortfalls]}
+
+    def text(self) -> str:
+        if not self.shortfalls:
+            return ("infeasibility diagnosis: the elastic problem needs no slack"
+                    " (the failure is numerical, not a conflict of constraints)")
+        lines = ["infeasibility diagnosis (elastic re-solve): constraints that cannot all hold:"]
+        for s in self.shortfalls:
+            extra = f", ZMP margin short by {s.zmp_shortfall_m * 1e3:.2f} mm" if s.zmp_shortfall_m is not None else ""
+            lines.append(
+                f"  {s.family} in phase {s.phase} (swing leg {s.swing_leg or 'none'}): {s.rows} rows, "
+                f"worst {s.max_slack:.4g} at t = {s.time_s:.3f} s ({s.label}){extra}"
+            )
+        return "\n".join(lines)
+
+
+def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
+    """Re-solve `ocp`'s problem elastically and report the rows that need slack, by family and phase."""
+    progress("diagnosing: solving the elastic problem (every constraint family relaxed with a penalised slack)")
+    elastic = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge, elastic=True)
+    result = elastic.solve()
+    found: dict[tuple[str, int], Shortfall] = {}
+    for block, slack in elastic.slacks(result.x):
+        needs = slack / block.scale > SLACK_TOL
+        if not np.any(needs):
+            continue
+        for phase in np.unique(block.phase[needs]):
+            rows = needs & (block.phase == phase)
+            k = int(np.argmax(np.where(rows, slack, -np.inf)))
+            key = (block.family, int(phase))
+            entry = Shortfall(block.family, int(phase), ocp.gait.phases[int(phase)].swing_leg, int(rows.sum()),
+                              float(slack[k]), float(block.time_s[k]), block.label)
+            old = found.get(key)
+            if old is None or entry.max_slack > old.max_slack:
+                found[key] = entry if old is None else Shortfall(**{**asdict(entry), "rows": entry.rows + old.rows})
+    if any(f == "zmp" for f, _ in found):
+        traj = elastic.trajectory(result.x, sample_times(ocp.gait, ocp.cfg.output.dt_s))
+        margins = zmp_min_margin_by_phase(ocp.gait, analyse_gait(ocp.robot, "elastic", traj))
+        required = ocp.cfg.stability.zmp_margin_m
+        for (family, phase), entry in list(found.items()):
+            if family == "zmp":
+                found[(family, phase)] = Shortfall(**{**asdict(entry),
+                                                      "zmp_shortfall_m": required - margins[str(phase)]})
+    ordered = tuple(sorted(found.values(), key=lambda s: (s.phase, s.family)))
+    return Diagnosis(status=result.status, shortfalls=ordered)

@@ -1,0 +1,144 @@
+"""One experiment, end to end: config → robot → gait → baseline / optimum → analysis → files.
+
+`prepare` does every check that can fail on bad input (robot file, footholds
+reachable at every phase switch) before any solve; `run_experiment` then
+computes the gaits and writes `results/<experiment>/` whole, through
+`results.staged_folder`. An OCP that IPOPT cannot solve is a finished run
+with a diagnosis (summary.json says which constraint family, phase, time and
+amount), and exit status 1; bad input is exit status 2 with nothing written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tripod_opt.baseline import baseline_trajectory, check_footholds
+from tripod_opt.config import Config, GaitConfig, PhaseConfig
+from tripod_opt.diagnose import diagnose
+from tripod_opt.gait import Gait, build_gait
+from tripod_opt.metrics import GaitAnalysis, analyse_gait, gait_summary
+from tripod_opt.model import DEFAULT_URDF, Robot, load_robot
+from tripod_opt.ocp import GaitOcp
+from tripod_opt.report import report_markdown
+from tripod_opt.results import staged_folder, write_json, write_trajectory
+from tripod_opt.trajectory import sample_times
+
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class Log:
+    """Progress lines to the console and to the run log."""
+
+    def __init__(self, echo=print):
+        self.lines: list[str] = []
+        self.echo = echo
+        self.start = time.perf_counter()
+
+    def __call__(self, message: str) -> None:
+        line = f"[{time.perf_counter() - self.start:7.2f} s] {message}"
+        self.lines.append(line)
+        if self.echo is not None:
+            self.echo(line)
+
+
+@dataclass(frozen=True)
+class Prepared:
+    robot: Robot
+    gait: Gait  # the experiment's schedule (the optimum's)
+    baseline_gait: Gait  # the baseline's schedule
+
+
+def baseline_gait_config(cfg: Config) -> GaitConfig:
+    """The baseline's schedule: the paper's three swing phases of T/3 each, or the experiment's own."""
+    if cfg.baseline.schedule == "experiment":
+        return cfg.gait
+    order = [p.swing_leg for p in cfg.gait.phases if p.swing_leg]
+    third = cfg.gait.cycle_s / 3.0
+    return dataclasses.replace(cfg.gait, phases=tuple(PhaseConfig(leg, third) for leg in order))
+
+
+def prepare(cfg: Config) -> Prepared:
+    """Load the robot and check every foothold is reachable; raises ConfigError / UnreachableError."""
+    robot = load_robot(cfg.urdf_path() or DEFAULT_URDF)
+    gait = build_gait(cfg.gait)
+    base_gait = build_gait(baseline_gait_config(cfg))
+    for g in (gait, base_gait):
+        check_footholds(robot, g, cfg.robot.knee_branch)
+    return Prepared(robot, gait, base_gait)
+
+
+def _solver_entry(result, bridge_stats: dict | None = None) -> dict:
+    return {"status": result.status, "iterations": result.iterations, "solve_time_s": result.solve_time_s,
+            "bridge_time_s": result.bridge_time_s, "start": result.start}
+
+
+def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None):
+    """Solve the OCP; return (summary entry, analysis or None, diagnosis text or None)."""
+    log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
+        f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
+    if ipopt_log is not None:
+        cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(
+            cfg.ocp, ipopt={"output_file": str(ipopt_log), "file_print_level": 5, **cfg.ocp.ipopt}))
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; solving with IPOPT "
+        f"(warm start: {cfg.ocp.start})")
+    result = ocp.solve()
+    log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
+        f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
+    entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
+             "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
+    if not result.success:
+        diagnosis = diagnose(ocp, progress=log)
+        text = diagnosis.text()
+        log(text)
+        entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
+        return entry, None, text
+    traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
+    analysis = analyse_gait(prep.robot, "optimal", traj)
+    entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
+    return entry, analysis, None
+
+
+def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
+    """Run every gait of the experiment and write its results folder; returns the exit status."""
+    prep = prepare(cfg)
+    log(f"experiment {cfg.experiment.name}: robot {prep.robot.urdf_path.name}, "
+        f"{len(prep.gait.phases)} phases, cycle {prep.gait.cycle_s:g} s")
+    final = Path(results_root) / cfg.experiment.name
+    with staged_folder(final) as out:
+        runs: dict[str, tuple[Gait, GaitAnalysis]] = {}
+        summary: dict = {"experiment": cfg.experiment.name, "config": cfg.source, "gaits": {}}
+        status = EXIT_OK
+        if "baseline" in cfg.experiment.gaits or "optimal" in cfg.experiment.gaits:
+            log("baseline: LSPB swing, exact stance IK, straight trunk (the paper's scheme)")
+            traj = baseline_trajectory(prep.robot, prep.baseline_gait, cfg.robot.knee_branch,
+                                       cfg.baseline.blend_fraction, cfg.output.dt_s)
+            analysis = analyse_gait(prep.robot, "baseline", traj)
+            runs["baseline"] = (prep.baseline_gait, analysis)
+            summary["gaits"]["baseline"] = gait_summary(prep.baseline_gait, analysis, None)
+        if "optimal" in cfg.experiment.gaits:
+            entry, analysis, failure = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
+            summary["gaits"]["optimal"] = entry
+            if analysis is not None:
+                runs["optimal"] = (prep.gait, analysis)
+            else:
+                status = EXIT_INFEASIBLE
+        for name, (_, analysis) in runs.items():
+            write_trajectory(out / f"trajectory_{name}.npz", analysis)
+        log("writing figures")
+        from tripod_opt.animation import write_animation  # plots are a leaf: imported only when drawing
+        from tripod_opt.plots import write_figures
+
+        write_figures(out, prep.robot, runs, cfg.stability.zmp_margin_m)
+        if cfg.output.animation:
+            for name, (gait, analysis) in runs.items():
+                log(f"animating the {name} gait")
+                write_animation(out / f"gait_{name}.gif", prep.robot, gait, analysis)
+        write_json(out / "summary.json", summary)
+        (out / "report.md").write_text(report_markdown(summary))
+        log(f"results in {final}/")
+        (out / "run.log").write_text("\n".join(log.lines) + "\n")
+    return status

@@ -1,0 +1,57 @@
+"""`report.md`: the comparison table of one experiment, from its summary."""
+
+from __future__ import annotations
+
+
+def _fmt_list(values, scale=1e3) -> str:
+    return " / ".join(f"{v * scale:.2f}" for v in values)
+
+
+def report_markdown(summary: dict) -> str:
+    gaits = summary["gaits"]
+    names = list(gaits)
+    lines = [f"# {summary['experiment']}", "",
+             "Torques in mN·m, joints in the order hip1 / knee1 / hip2 / knee2 / hip3 / knee3.", ""]
+    lines.append("| quantity | " + " | ".join(names) + " |")
+    lines.append("|---|" + "---|" * len(names))
+
+    def row(label, fn):
+        cells = []
+        for name in names:
+            g = gaits[name]
+            try:
+                cells.append(fn(g))
+            except (KeyError, TypeError):
+                cells.append("—")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+
+    row("peak \\|τ\\| per joint", lambda g: _fmt_list(g["peak_abs_tau_Nm"]))
+    row("RMS τ per joint", lambda g: _fmt_list(g["rms_tau_Nm"]))
+    row("max peak \\|τ\\|", lambda g: f"{max(g['peak_abs_tau_Nm']) * 1e3:.2f}")
+    row("∫Στ² dt (N²m²s)", lambda g: f"{g['tau_sq_integral_N2m2s']:.4e}")
+    row("energy ∫Σ\\|τq̇\\| dt (J)", lambda g: f"{g['energy_J']:.4e}")
+    phases = sorted({p for g in gaits.values() for p in g.get("zmp_min_margin_m", {})}, key=int)
+    for p in phases:
+        row(f"min ZMP margin, phase {p} (mm)",
+            lambda g, p=p: "—" if p not in g["zmp_min_margin_m"] else (
+                "degenerate" if g["zmp_min_margin_m"][p] is None else f"{g['zmp_min_margin_m'][p] * 1e3:.2f}"))
+    row("max stance slip (m)", lambda g: f"{g['max_stance_slip_m']:.2e}")
+    row("solve time (s)", lambda g: f"{g['solver']['solve_time_s']:.2f}")
+    row("IPOPT iterations", lambda g: str(g["solver"]["iterations"]))
+    row("status", lambda g: g["solver"]["status"])
+    for name in names:
+        g = gaits[name]
+        if g.get("cost_terms"):
+            lines += ["", f"Cost terms of `{name}` (start: {g['solver'].get('start', '?')}):", ""]
+            lines += [f"- {k}: {v:.6g} (weight {g['weights'][k]:g})" for k, v in g["cost_terms"].items()]
+        if g.get("verification"):
+            lines += ["", f"Fine-grid verification of `{name}` (worst violation per family):", ""]
+            lines += [f"- {k}: {v}" for k, v in g["verification"].items()]
+        if g.get("diagnosis"):
+            lines += ["", f"`{name}` is infeasible. Diagnosis:", "", "```", g["diagnosis_text"], "```"]
+    if "baseline" in gaits and "optimal" in gaits and "tau_sq_integral_N2m2s" in gaits["optimal"]:
+        b, o = gaits["baseline"], gaits["optimal"]
+        d_int = 100 * (o["tau_sq_integral_N2m2s"] / b["tau_sq_integral_N2m2s"] - 1)
+        d_peak = 100 * (max(o["peak_abs_tau_Nm"]) / max(b["peak_abs_tau_Nm"]) - 1)
+        lines += ["", f"Optimal vs baseline: ∫Στ² dt {d_int:+.1f} %, max peak |τ| {d_peak:+.1f} %."]
+    return "\n".join(lines) + "\n"
