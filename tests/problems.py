@@ -1,0 +1,185 @@
+"""Small OCPs and hand-made decision vectors shared by the OCP test files.
+
+The decision vector's layout is private to `GaitOcp`; the helpers here find
+where a channel or a contact force lives by evaluating the symbolic matrices
+at x = 1, 2, 3, … (every entry is one scaled variable times a constant), so
+the tests never depend on the order in which the OCP adds its variables.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+
+import casadi as ca
+import numpy as np
+
+from tripod_opt.config import parse_config
+from tripod_opt.dynamics import analyse_torques
+from tripod_opt.gait import build_gait
+from tripod_opt.kinematics import ik_core, rates_core
+from tripod_opt.model import BASE_DOF, load_robot
+from tripod_opt.ocp import GaitOcp
+from tripod_opt.trajectory import Trajectory
+
+ROBOT = load_robot()
+QUIET = {"print_level": 0}
+
+
+def transfer_schedule(transfer_s: float = 0.3, swing_s: float = 1.7) -> list[dict]:
+    """A transfer phase before each swing (legs 1, 2, 3): the headline gait's schedule."""
+    phases = []
+    for leg in (1, 2, 3):
+        phases += [{"swing_leg": 0, "duration_s": transfer_s}, {"swing_leg": leg, "duration_s": swing_s}]
+    return phases
+
+
+def config(nodes: int = 3, trunk: str = "paper", constraints: dict | None = None, margin: float = 0.0,
+           phases: list[dict] | None = None, ipopt: dict | None = None, scheme: str = "hermite_simpson"):
+    table = {
+        "ocp": {"nodes_per_phase": nodes, "scheme": scheme, "trunk": {"mode": trunk},
+                "constraints": constraints or {}, "ipopt": {**QUIET, **(ipopt or {})}},
+        "stability": {"zmp_margin_m": margin},
+    }
+    if phases is not None:
+        table["gait"] = {"phases": phases}
+    return parse_config(table)
+
+
+@functools.lru_cache(maxsize=None)
+def _cached(key: str) -> GaitOcp:
+    cfg = config(**json.loads(key))
+    return GaitOcp(ROBOT, build_gait(cfg.gait), cfg)
+
+
+def build(**kwargs) -> GaitOcp:
+    """A GaitOcp for `config(**kwargs)`, built once per session (treat it as read-only)."""
+    return _cached(json.dumps(kwargs, sort_keys=True))
+
+
+def _indices(ocp: GaitOcp, expr: ca.MX, unit: float = 1.0) -> np.ndarray:
+    """Index into x of each entry of `expr` (entries are unit · x[i]); −1 where the entry is constant zero."""
+    fn = ca.Function("where", [ocp.x], [expr])
+    probe = np.arange(ocp.x.shape[0], dtype=float) + 1.0
+    values = np.array(fn(probe)) / unit
+    return np.rint(values).astype(int) - 1
+
+
+def channel_indices(ocp: GaitOcp, name: str) -> np.ndarray:
+    """(nz, n_cols) indices of the scaled channel matrix in x."""
+    return _indices(ocp, ocp.channels[name].sym)
+
+
+def force_indices(ocp: GaitOcp) -> np.ndarray:
+    """(6, M) indices of the contact forces (in units of the weight) in x; −1 for a swinging foot."""
+    return _indices(ocp, ocp.points.forces, ROBOT.weight_N)
+
+
+def set_channel(ocp: GaitOcp, x: np.ndarray, name: str, phys: np.ndarray) -> np.ndarray:
+    x = x.copy()
+    ch = ocp.channels[name]
+    x[channel_indices(ocp, name)] = phys / ch.scale[:, None]
+    return x
+
+
+def set_forces(ocp: GaitOcp, x: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """Contact forces (M, 3, 2) [N] at the constraint points into x (swinging feet ignored)."""
+    x = x.copy()
+    idx = force_indices(ocp)
+    flat = forces.transpose(1, 2, 0).reshape(6, -1)  # row 2 i + c, column m
+    mask = idx >= 0
+    x[idx[mask]] = flat[mask] / ROBOT.weight_N
+    return x
+
+
+def point_forces(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
+    """(M, 3, 2) contact forces at the constraint points."""
+    fn = ca.Function("forces", [ocp.x], [ocp.points.forces])
+    return np.array(fn(x)).reshape(3, 2, -1).transpose(2, 0, 1)
+
+
+def point_trajectory(ocp: GaitOcp, x: np.ndarray) -> Trajectory:
+    """The motion at the constraint points, resampled in numpy by `GaitOcp.trajectory`.
+
+    The last point of a phase belongs to that phase (the OCP's convention);
+    `trajectory` labels a switch time with the next phase, so those points are
+    taken 1e-12 s early (an error of order 1e-12 · rate).
+    """
+    t = ocp.t.copy()
+    last = np.r_[ocp.point_phase[1:] != ocp.point_phase[:-1], False]
+    t[last] -= 1e-12
+    traj = ocp.trajectory(x, t)
+    np.testing.assert_array_equal(traj.phase, ocp.point_phase)
+    return traj
+
+
+def resolved_forces(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
+    """Least-Στ² contact forces balancing the base rows for the motion of x at the constraint points."""
+    return analyse_torques(ROBOT, point_trajectory(ocp, x)).contact_forces
+
+
+def trunk_at(ocp: GaitOcp, x: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if not ocp.free_trunk:
+        return ocp.gait.paper_trunk(t)
+    grid = ocp.channels["trunk"].grid
+    values = ocp.channel_values(x)["trunk"]
+    cq, cv, ca_ = grid.coefficients(np.array([t]))
+    return (values @ cq)[:, 0], (values @ cv)[:, 0], (values @ ca_)[:, 0]
+
+
+def cubic_swing_x(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
+    """x with every swing leg on the cubic (in joint space) that leaves and lands at rest in the world.
+
+    A cubic has a linear acceleration, which both transcription schemes
+    represent exactly, so the result has zero collocation defects and
+    satisfies the swing family exactly; the contact forces are then resolved
+    for the new motion, so the dynamics family holds too.
+    """
+    branch = ocp.cfg.robot.knee_branch
+    for phase in ocp.gait.swing_phases:
+        name = f"swing{phase.index}"
+        grid = ocp.channels[name].grid
+        i = phase.swing_leg - 1
+        leg = ROBOT.legs[i]
+        ends = []
+        for t, foot in ((phase.start_s, phase.footholds_start_m[i]), (phase.end_s, phase.footholds_end_m[i])):
+            pose, pose_d, pose_dd = trunk_at(ocp, x, t)
+            q2, q3 = ik_core(leg, pose, foot, branch[i])
+            rates = rates_core(leg, pose, pose_d, pose_dd, q2, q3)
+            ends.append((np.array([q2, q3]), np.array(rates[:2])))
+        (q0, v0), (q1, v1) = ends
+        duration = phase.duration_s
+
+        def motion(t, q0=q0, v0=v0, q1=q1, v1=v1, start=phase.start_s, duration=duration):
+            s = (np.asarray(t) - start)[None, :]
+            c2 = (3 * (q1 - q0) - (2 * v0 + v1) * duration) / duration**2
+            c3 = (2 * (q0 - q1) + (v0 + v1) * duration) / duration**3
+            c2, c3, a0, b0 = c2[:, None], c3[:, None], q0[:, None], v0[:, None]
+            return (a0 + b0 * s + c2 * s**2 + c3 * s**3, b0 + 2 * c2 * s + 3 * c3 * s**2, 2 * c2 + 6 * c3 * s)
+
+        nodes, inner = grid.knot_times()
+        X = np.zeros((2, grid.n_cols))
+        q, v, a = motion(nodes)
+        n = grid.n_intervals
+        X[:, [grid.col_q(k) for k in range(n + 1)]] = q
+        X[:, [grid.col_v(k) for k in range(n + 1)]] = v
+        X[:, [grid.col_a(k) for k in range(n + 1)]] = a
+        if inner.size:
+            cols = [grid.col_interior(k, j) for k in range(n) for j in range(grid.scheme.n_interior)]
+            X[:, cols] = motion(inner)[2]
+        x = set_channel(ocp, x, name, X)
+    return set_forces(ocp, x, resolved_forces(ocp, x))
+
+
+def block_values(ocp: GaitOcp, x: np.ndarray, family: str) -> list[tuple]:
+    """(block, values) of one family at x."""
+    return [(b, v) for b, v in zip(ocp.blocks, ocp.block_values(x)) if b.family == family]
+
+
+def excess(block, values: np.ndarray) -> np.ndarray:
+    """Physical bound violation per row (≤ 0 when satisfied)."""
+    return np.maximum(block.lower - values, values - block.upper)
+
+
+def swing_joint_slice(leg: int) -> slice:
+    return slice(BASE_DOF + 2 * (leg - 1), BASE_DOF + 2 * leg)
