@@ -46,7 +46,7 @@ def config(nodes: int = 3, trunk: str = "paper", constraints: dict | None = None
     return parse_config(table)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _cached(key: str) -> GaitOcp:
     cfg = config(**json.loads(key))
     return GaitOcp(ROBOT, build_gait(cfg.gait), cfg)
