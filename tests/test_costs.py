@@ -1,0 +1,82 @@
+"""Cost terms (costs.py) against dense numpy integrals of the same motion (Pinocchio RNEA torques)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems import ROBOT, build, cubic_swing_x, transfer_schedule
+from tripod_opt.baseline import baseline_trajectory
+from tripod_opt.costs import ENERGY_SMOOTHING_W
+from tripod_opt.dynamics import analyse_torques
+from tripod_opt.metrics import trapezoid
+
+CASES = {
+    "paper": {"nodes": 3},
+    "free_transfer": {"nodes": 3, "trunk": "free", "phases": transfer_schedule()},
+}
+
+
+def _dense_integrals(ocp, sample, per_phase: int = 600) -> dict[str, float]:
+    """Phase-wise trapezoid of Στ², Σa² and Σ|τ q̇| on a fine grid (least-Στ² forces, as the baseline)."""
+    total = {"tau_sq": 0.0, "acc_reg": 0.0, "energy": 0.0}
+    for phase in ocp.gait.phases:
+        t = np.linspace(phase.start_s, phase.end_s, per_phase + 1)
+        t[-1] -= 1e-12  # the phase's own one-sided value at its end
+        traj = sample(t)
+        tau = analyse_torques(ROBOT, traj).tau
+        total["tau_sq"] += trapezoid((tau**2).sum(axis=1), t)
+        total["acc_reg"] += trapezoid((traj.a**2).sum(axis=1), t)
+        total["energy"] += trapezoid(np.abs(tau * traj.v[:, 3:]).sum(axis=1), t)
+    return total
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request):
+    ocp = build(weights={"energy": 1.0}, **CASES[request.param])
+    xc = cubic_swing_x(ocp, ocp.x0)
+    return ocp, xc, _dense_integrals(ocp, lambda t: ocp.trajectory(xc, t))
+
+
+def test_tau_sq_is_the_integral_of_the_squared_torques(case):
+    ocp, xc, dense = case
+    assert ocp.cost_terms(xc)["tau_sq"] == pytest.approx(dense["tau_sq"], rel=1e-4)
+
+
+def test_acc_reg_is_the_integral_of_the_squared_accelerations(case):
+    ocp, xc, dense = case
+    assert ocp.cost_terms(xc)["acc_reg"] == pytest.approx(dense["acc_reg"], rel=1e-4)
+
+
+def test_energy_is_the_smoothed_integral_of_the_absolute_power(case):
+    """√(p² + δ²) − δ lies in [|p| − δ, |p|]: the term is below ∫Σ|τ q̇| by at most 6 δ T (plus quadrature)."""
+    ocp, xc, dense = case
+    value = ocp.cost_terms(xc)["energy"]
+    bias = 6 * ENERGY_SMOOTHING_W * ocp.gait.cycle_s
+    assert dense["energy"] - bias - 2e-3 * dense["energy"] <= value <= dense["energy"] * (1 + 2e-3)
+
+
+def test_tau_sq_of_the_warm_start_is_the_baselines(case):
+    ocp, _, _ = case
+    knee = ocp.cfg.robot.knee_branch
+    dense = _dense_integrals(ocp, lambda t: baseline_trajectory(ROBOT, ocp.gait, knee, t=t))
+    assert ocp.cost_terms(ocp.x0)["tau_sq"] == pytest.approx(dense["tau_sq"], rel=1e-2)
+
+
+def test_objective_is_the_weighted_sum_normalised_at_the_warm_start(case):
+    ocp, xc, _ = case
+    f = ca.Function("f", [ocp.x], [ocp.f])
+    assert float(f(ocp.x0)) == pytest.approx(1.0, rel=1e-12)
+    w = ocp.cfg.ocp.weights
+    terms = ocp.cost_terms(xc)
+    assert set(terms) == {"tau_sq", "energy", "acc_reg"}
+    raw = w.tau_sq * terms["tau_sq"] + w.energy * terms["energy"] + w.acc_reg * terms["acc_reg"]
+    assert float(f(xc)) == pytest.approx(raw * ocp.objective_scale, rel=1e-12)
+
+
+def test_terms_with_zero_weight_are_not_built():
+    ocp = build(nodes=3)
+    assert set(ocp.cost_terms(ocp.x0)) == {"tau_sq", "acc_reg"}
+    ocp = build(nodes=3, weights={"acc_reg": 0.0, "peak_tau": 1.0})
+    assert set(ocp.terms) == {"tau_sq", "peak_tau"}
