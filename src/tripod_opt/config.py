@@ -116,6 +116,7 @@ class OcpConfig:
     scheme: str = "hermite_simpson"  # or "linear_acceleration" (see transcription.py)
     points_per_interval: int = 4  # uniform constraint points per interval (even: Simpson quadrature)
     start: str = "baseline"  # warm start
+    zmp_buffer_m: float = 1e-4  # added to the ZMP margin at the constraint points so it holds between them
     hessian: str = "exact"  # "exact" (finite differences of the analytical Jacobians) or "limited-memory"
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
@@ -238,6 +239,7 @@ def validate(cfg: Config) -> None:
     _require(cfg.output.dt_s <= min(p.duration_s for p in g.phases if p.swing_leg) / 4, "output.dt_s",
              f"must resolve the shortest swing phase (<= a quarter of it), got {cfg.output.dt_s}")
     o = cfg.ocp
+    _require(o.zmp_buffer_m >= 0, "ocp.zmp_buffer_m", f"must be >= 0, got {o.zmp_buffer_m}")
     _require(o.nodes_per_phase >= 2, "ocp.nodes_per_phase", f"must be >= 2, got {o.nodes_per_phase}")
     _require(o.scheme in ("hermite_simpson", "linear_acceleration"), "ocp.scheme",
              f"unknown scheme {o.scheme!r} (allowed: hermite_simpson, linear_acceleration)")

@@ -1,10 +1,14 @@
 """Infeasibility diagnosis: which constraint family, in which phase, when, by how much.
 
 When IPOPT cannot satisfy the gait OCP, the same problem is solved again in
-elastic form: every row of every switchable family gets a pair of slacks
-s⁺, s⁻ ≥ 0 with the penalty ρ Σ (s⁺ + s⁻) (an exact ℓ1 penalty: for ρ larger
-than the multipliers, the elastic optimum has zero slack wherever the
-original problem is feasible). The rows left with slack are the diagnosis.
+elastic form: each constraint family gets, in each phase, one slack s ≥ 0
+that relaxes all its rows there (lb − s ≤ row ≤ ub + s, rows in scaled
+units), with the penalty ρ Σ s. The optimum is the least uniform relaxation
+per family and phase — an exact penalty: for ρ above the multipliers, slack
+stays zero wherever the original problem is feasible. The (family, phase)
+pairs left with slack are the diagnosis. The dynamics rows stay exact (they
+are physics, not a requirement that could be given up); their amount is the worst physical
+violation of the elastic motion in that phase.
 For the ZMP family the shortfall is also given in metres — the required
 margin minus the margin the elastic motion achieves — so it can be read
 against the baseline's ZMP figure.
@@ -63,19 +67,21 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
     elastic = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge, elastic=True)
     result = elastic.solve()
     found: dict[tuple[str, int], Shortfall] = {}
-    for block, slack in elastic.slacks(result.x):
-        needs = slack / block.scale > SLACK_TOL
-        if not np.any(needs):
-            continue
-        for phase in np.unique(block.phase[needs]):
-            rows = needs & (block.phase == phase)
-            k = int(np.argmax(np.where(rows, slack, -np.inf)))
+    values = dict(zip((id(b) for b in elastic.blocks), elastic.block_values(result.x)))
+    for block, phases, slack in elastic.slacks(result.x):
+        value = values[id(block)]
+        excess = np.maximum(block.lower - value, value - block.upper)  # physical, > 0 where violated
+        for phase, amount in zip(phases, slack):
+            if amount <= SLACK_TOL:
+                continue
+            rows = (block.phase == phase) & (excess > 0)
+            k = int(np.argmax(np.where(block.phase == phase, excess, -np.inf)))
             key = (block.family, int(phase))
             entry = Shortfall(block.family, int(phase), ocp.gait.phases[int(phase)].swing_leg, int(rows.sum()),
-                              float(slack[k]), float(block.time_s[k]), block.label)
+                              float(excess[k]), float(block.time_s[k]), block.label)
             old = found.get(key)
             if old is None or entry.max_slack > old.max_slack:
-                found[key] = entry if old is None else Shortfall(**{**asdict(entry), "rows": entry.rows + old.rows})
+                found[key] = entry
     if any(f == "zmp" for f, _ in found):
         traj = elastic.trajectory(result.x, sample_times(ocp.gait, ocp.cfg.output.dt_s))
         margins = zmp_min_margin_by_phase(ocp.gait, analyse_gait(ocp.robot, "elastic", traj))

@@ -44,7 +44,8 @@ from tripod_opt.transcription import ChannelGrid, Scheme, simpson_weights
 
 TRUNK_SCALE = np.array([0.01, 0.01, 0.1])  # m, m, rad
 SWING_SCALE = np.array([1.0, 1.0])  # rad
-ELASTIC_PENALTY = 1e3  # per unit of scaled slack, against an objective normalised to ≈ 1
+ELASTIC_PENALTY = 1e3
+HARD_FAMILIES = ("dynamics",)  # physics: never relaxed by the elastic diagnosis, the requirements are  # per unit of scaled slack, against an objective normalised to ≈ 1
 DEFAULT_IPOPT = {
     "max_iter": 1000,
     "tol": 1e-8,
@@ -289,7 +290,7 @@ class GaitOcp:
             robot=robot, gait=gait, q=q, v=v, a=a, tau_full=tau_full, forces=forces, t=self.t,
             phase=self.point_phase, swing_leg=swing, on_swing_node=np.concatenate(swing_node), footholds=footholds,
             trunk_start=None if ends is None else ends[0], trunk_end=None if ends is None else ends[1],
-            zmp_margin_m=self.cfg.stability.zmp_margin_m, reach_epsilon_m=self.cfg.reach.epsilon_m,
+            zmp_margin_m=self.cfg.stability.zmp_margin_m + ocp.zmp_buffer_m, reach_epsilon_m=self.cfg.reach.epsilon_m,
         )
 
         # constraint rows: collocation continuity (always), then the enabled families
@@ -309,15 +310,21 @@ class GaitOcp:
         for block in self.blocks:
             row = block.expr / ca.DM(block.scale)
             lo, hi = block.lower / block.scale, block.upper / block.scale
-            if self.elastic:
-                s_lo = vars_.add(f"slack_lo_{block.family}", (block.size, 1), 0.0, np.inf, 0.0)
-                s_hi = vars_.add(f"slack_hi_{block.family}", (block.size, 1), 0.0, np.inf, 0.0)
-                row = row + s_lo - s_hi
-                slack_penalty = slack_penalty + ca.sum1(s_lo) + ca.sum1(s_hi)
-                self._slacks.append((block, s_lo, s_hi))
-            g.append(row)
-            lbg.append(lo)
-            ubg.append(hi)
+            if not self.elastic or block.family in HARD_FAMILIES:
+                g.append(row)
+                lbg.append(lo)
+                ubg.append(hi)
+                continue
+            # one slack per (block, phase): the least uniform relaxation that makes the phase feasible
+            phases = np.unique(block.phase)
+            slack = vars_.add(f"slack_{block.family}", (phases.size, 1), 0.0, np.inf, 0.0)
+            pick = sparse_dm((block.phase[:, None] == phases[None, :]).astype(float))
+            spread = pick @ slack
+            g += [row + spread, row - spread]
+            lbg += [lo, np.full(lo.size, -np.inf)]
+            ubg += [np.full(hi.size, np.inf), hi]
+            slack_penalty = slack_penalty + ca.sum1(slack)
+            self._slacks.append((block, phases, slack))
 
         # objective: named weighted terms
         weights = np.concatenate([
@@ -401,16 +408,14 @@ class GaitOcp:
             worst[block.family] = max(worst.get(block.family, 0.0), float(np.max(excess, initial=0.0)), 0.0)
         return worst
 
-    def slacks(self, x: np.ndarray) -> list[tuple[cons.ConstraintBlock, np.ndarray]]:
-        """Elastic mode: physical slack per row of each block (lower + upper)."""
-        fn = ca.Function("slacks", [self.x], [s for _, lo, hi in self._slacks for s in (lo, hi)])
+    def slacks(self, x: np.ndarray) -> list[tuple[cons.ConstraintBlock, np.ndarray, np.ndarray]]:
+        """Elastic mode: (block, phases, scaled slack per phase) for every block."""
+        if not self._slacks:
+            return []
+        fn = ca.Function("slacks", [self.x], [s for _, _, s in self._slacks])
         values = fn(x)
         values = values if isinstance(values, (list, tuple)) else [values]
-        out = []
-        for k, (block, _, _) in enumerate(self._slacks):
-            total = np.array(values[2 * k]).ravel() + np.array(values[2 * k + 1]).ravel()
-            out.append((block, total * block.scale))
-        return out
+        return [(block, phases, np.array(v).ravel()) for (block, phases, _), v in zip(self._slacks, values)]
 
     # --- the solution as a trajectory -------------------------------------------------------
 

@@ -1,0 +1,364 @@
+"""Independent forward simulation of a planned gait (issue 5): feed the planned torques, integrate, compare.
+
+The planner says "this motion, with these torques". Here the torques are fed
+to Pinocchio's rigid-body dynamics with the stance feet as holonomic point
+contacts and the motion is integrated forward, open loop; the result is
+compared with the plan.
+
+Model. In a phase with stance legs S the feet i ∈ S are pinned in the wall
+plane: c(q) = foot_i(q) − foothold_i = 0 (two rows each, world x, y). With
+M = crba(q), h = rnea(q, v, 0) (Coriolis, centrifugal, gravity),
+J_c the LOCAL_WORLD_ALIGNED (x, y) rows of the foot frame Jacobians and
+γ = J̇_c v (`getFrameClassicalAcceleration` with a = 0), the constrained
+dynamics are the KKT system
+
+    [[M, J_cᵀ], [J_c, 0]] [a; −λ] = [Sᵀτ − h; −γ − 2ζω ċ − ω² c],
+
+λ the force of the wall on each stance foot (the same sign as in
+`dynamics.py`: rnea = Sᵀτ + Σ J_footᵀ λ). The Baumgarte terms (ζ = 1,
+ω = 50 rad/s by default) only act on a numerical drift of the feet; on the
+plan c = ċ = 0. The swing leg is free. rnea, crba and frame Jacobians of the
+composite PX·PY·RZ root are correct in Pinocchio 4.1 (its
+computeRNEADerivatives is not, but no derivatives are used here).
+
+Torques. τ(t) is the planned joint torque of `dynamics.analyse_torques` on the
+planned motion (least Σ τ² resolution of the free internal force). For an
+optimum this equals the optimiser's τ at the collocation points up to the
+solver tolerance when the objective is ∫Σ τ² (+ the acceleration
+regulariser, which does not involve λ): the internal force enters nothing but
+the cost, so the optimiser picks the same least-Σ τ² force at each point
+(unless a torque limit binds there, or a peak-τ / energy weight is set).
+Between the points the optimiser has no forces; the same resolution gives
+the τ that realises the interpolated motion. τ is pre-sampled on the 1 ms
+grid of each phase — at every step's start (right-sided), midpoint and end
+(left-sided, t − 1e-12) — so RK4 sees the exact τ at each stage and a
+discontinuity of τ on a grid node (LSPB blend ends, phase switches) is taken
+from the correct side. Within an interval τ is smooth, so the integrator
+alone sets the error.
+
+Integration. Fixed-step RK4 on (q, v) at `dt_s` (the configuration space is
+Euclidean), each phase separately from the planned state at its start: the
+baseline's joint velocities jump at a switch (the paper's LSPB scheme,
+DESIGN.md), and resetting keeps the per-phase figures about the phase itself.
+
+What the deviation means. With exact τ at the RK4 stages, a deviation has two
+sources: RK4's truncation error (O(h⁴) globally, ~1e-12 rad at 1 ms for
+these smooth motions) and its open-loop amplification — the robot hanging
+from two feet with a free swing leg is not asymptotically stable under
+feed-forward torques, so any error grows over a phase. The measured values
+are stated in the tests (`tests/test_simulate.py`) and in the report.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from tripod_opt.dynamics import analyse_torques
+from tripod_opt.gait import Gait, Phase
+from tripod_opt.model import BASE_DOF, Robot
+from tripod_opt.trajectory import Trajectory
+
+SWITCH_EPS_S = 1e-12  # left-sided samples are taken this much before a step's end
+BAUMGARTE_OMEGA = 50.0  # rad/s
+BAUMGARTE_ZETA = 1.0
+
+
+@dataclass(frozen=True)
+class PhaseDeviation:
+    """Simulated vs planned, over the samples of one phase."""
+
+    phase: int
+    swing_leg: int
+    start_s: float
+    end_s: float
+    steps: int
+    max_joint_error_rad: float  # max over samples and the six joints of |q_sim − q_plan|
+    final_joint_error_rad: float  # the same at the phase's end
+    max_trunk_position_error_m: float  # max |(x_b, y_b)_sim − (x_b, y_b)_plan|
+    max_trunk_yaw_error_rad: float
+    max_stance_drift_m: float  # max distance of a stance foot from its foothold (simulated FK)
+    max_force_error_N: float  # max over samples and stance feet of |λ_sim − λ_plan|
+    max_planned_force_N: float  # max |λ_plan|, for scale
+    unstable_rate_1_s: float  # largest real eigenvalue of the linearised dynamics at mid-phase (> 0: unstable)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Samples of all phases in order; a switch time appears twice (end of one phase, start of the next)."""
+
+    t: np.ndarray  # (K,)
+    phase: np.ndarray  # (K,) int
+    q: np.ndarray  # (K, 9) simulated
+    v: np.ndarray  # (K, 9)
+    contact_forces: np.ndarray  # (K, 3, 2) simulated force of the wall on each foot, zero when swinging
+    tau: np.ndarray  # (K, 6) the torques fed in
+    planned_q: np.ndarray  # (K, 9)
+    planned_forces: np.ndarray  # (K, 3, 2) from analyse_torques on the plan
+    stance_drift_m: np.ndarray  # (K, 3): distance of each stance foot from its foothold, 0 when swinging
+    phases: tuple[PhaseDeviation, ...]
+    dt_s: float
+    baumgarte_omega: float
+    baumgarte_zeta: float
+    restart_s: float | None = None  # reset to the plan every restart_s (None: open loop through each phase)
+
+    @property
+    def joint_error_rad(self) -> np.ndarray:
+        """(K,) max |q_sim − q_plan| over the six joints."""
+        return np.abs(self.q[:, BASE_DOF:] - self.planned_q[:, BASE_DOF:]).max(axis=1)
+
+
+class ContactDynamics:
+    """Constrained forward dynamics of the robot with some feet pinned on their footholds."""
+
+    def __init__(self, robot: Robot, stance_legs: tuple[int, ...], footholds: np.ndarray,
+                 omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA):
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.frames = [robot.foot_frame_ids[leg - 1] for leg in stance_legs]
+        self.legs = tuple(stance_legs)
+        self.targets = np.concatenate([np.asarray(footholds[leg - 1], float) for leg in stance_legs]) \
+            if stance_legs else np.zeros(0)
+        self.omega, self.zeta = omega, zeta
+        self._zero = np.zeros(self.model.nv)
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Acceleration (9,) and contact forces (3, 2) for state (q, v) and joint torques τ (6,)."""
+        model, data = self.model, self.data
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.rnea(model, data, q, v, self._zero).copy()
+        rhs_dyn = -bias
+        rhs_dyn[BASE_DOF:] += tau
+        forces = np.zeros((3, 2))
+        n = 2 * len(self.frames)
+        if n == 0:
+            return np.linalg.solve(mass, rhs_dyn), forces
+        pin.forwardKinematics(model, data, q, v, self._zero)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = np.vstack([pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:2] for f in self.frames])
+        gamma = np.concatenate([
+            pin.getFrameClassicalAcceleration(model, data, f, pin.LOCAL_WORLD_ALIGNED).linear[:2]
+            for f in self.frames
+        ])
+        pos = np.concatenate([data.oMf[f].translation[:2] for f in self.frames])
+        err, err_d = pos - self.targets, jac @ v
+        kkt = np.zeros((model.nv + n, model.nv + n))
+        kkt[: model.nv, : model.nv] = mass
+        kkt[: model.nv, model.nv :] = jac.T
+        kkt[model.nv :, : model.nv] = jac
+        rhs = np.concatenate([rhs_dyn, -gamma - 2.0 * self.zeta * self.omega * err_d - self.omega**2 * err])
+        sol = np.linalg.solve(kkt, rhs)
+        forces[[leg - 1 for leg in self.legs]] = -sol[model.nv :].reshape(-1, 2)
+        return sol[: model.nv], forces
+
+    def feet(self, q: np.ndarray) -> np.ndarray:
+        """(3, 2) world (x, y) of all feet."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.stack([self.data.oMf[f].translation[:2].copy() for f in self.robot.foot_frame_ids])
+
+
+def _phase_times(phase: Phase, dt_s: float) -> tuple[np.ndarray, float]:
+    """Step start times of a phase and the (uniform) step, the last step ending exactly at the phase end."""
+    n = max(1, int(round(phase.duration_s / dt_s)))
+    h = phase.duration_s / n
+    return phase.start_s + h * np.arange(n), h
+
+
+def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
+                   omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA,
+                   restart_s: float | None = None) -> dict:
+    """RK4 through one phase from the planned state at its start; arrays of the n + 1 samples.
+
+    With `restart_s` the state is reset to the plan every `restart_s` (multiple shooting): the samples
+    at a reset hold the state *arriving* there, so the error reported is that of one segment.
+    """
+    starts, h = _phase_times(phase, dt_s)
+    n = starts.size
+    ends = starts + h
+    ends[-1] = phase.end_s
+    # step starts right-sided, midpoints, step ends left-sided, then the exact phase start
+    samples = np.concatenate([starts + SWITCH_EPS_S, starts + 0.5 * h, ends - SWITCH_EPS_S, [phase.start_s]])
+    plan = traj_fn(samples)
+    if not np.all(plan.phase == phase.index):
+        raise ValueError(f"simulate: traj_fn labels some samples of phase {phase.index} with another phase")
+    planned = analyse_torques(robot, plan)
+    tau_r, tau_m, tau_l = planned.tau[:n], planned.tau[n : 2 * n], planned.tau[2 * n : 3 * n]
+    out_rows = np.concatenate([np.arange(n), [3 * n - 1]])  # right-sided step starts, then the left-sided end
+    stance = phase.stance_legs if phase.is_swing else (1, 2, 3)
+    dyn = ContactDynamics(robot, stance, phase.footholds_start_m, omega, zeta)
+    every = n + 1 if restart_s is None else max(1, int(round(restart_s / h)))
+
+    q = plan.q[-1].copy()
+    v = plan.v[-1].copy()
+    qs, vs, lams = np.zeros((n + 1, 9)), np.zeros((n + 1, 9)), np.zeros((n + 1, 3, 2))
+    for k in range(n):
+        qs[k], vs[k] = q, v
+        if k and k % every == 0:
+            q, v = plan.q[k].copy(), plan.v[k].copy()
+        a1, lams[k] = dyn(q, v, tau_r[k])
+        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+        a2, _ = dyn(q2, v2, tau_m[k])
+        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+        a3, _ = dyn(q3, v3, tau_m[k])
+        q4, v4 = q + h * v3, v + h * a3
+        a4, _ = dyn(q4, v4, tau_l[k])
+        q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    qs[n], vs[n] = q, v
+    _, lams[n] = dyn(q, v, tau_l[-1])
+
+    t = np.concatenate([starts, [phase.end_s]])
+    feet = np.stack([dyn.feet(qk) for qk in qs])
+    drift = np.zeros((n + 1, 3))
+    for leg in stance:
+        drift[:, leg - 1] = np.linalg.norm(feet[:, leg - 1] - phase.footholds_start_m[leg - 1], axis=1)
+    mid = n // 2
+    rate = unstable_rate(dyn, plan.q[n + mid], plan.v[n + mid], tau_m[mid])
+    return {
+        "t": t, "q": qs, "v": vs, "forces": lams, "tau": planned.tau[out_rows],
+        "planned_q": plan.q[out_rows], "planned_forces": planned.contact_forces[out_rows], "drift": drift,
+        "unstable_rate": rate,
+    }
+
+
+def unstable_rate(dyn: ContactDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, step: float = 1e-7) -> float:
+    """Largest real part (1/s) of the eigenvalues of the linearised constrained dynamics at (q, v, τ).
+
+    Central differences of (q, v) ↦ (v, a) in all 18 directions; the constraint-violating directions
+    give the Baumgarte roots −ω, so the largest real part is that of the motion on the contact manifold.
+    """
+    x0 = np.concatenate([q, v])
+    nv = q.size
+    jac = np.zeros((2 * nv, 2 * nv))
+    for i in range(2 * nv):
+        dx = np.zeros(2 * nv)
+        dx[i] = step
+        fp = np.concatenate([x0[nv:] + dx[nv:], dyn(x0[:nv] + dx[:nv], x0[nv:] + dx[nv:], tau)[0]])
+        fm = np.concatenate([x0[nv:] - dx[nv:], dyn(x0[:nv] - dx[:nv], x0[nv:] - dx[nv:], tau)[0]])
+        jac[:, i] = (fp - fm) / (2 * step)
+    return float(np.max(np.linalg.eigvals(jac).real))
+
+
+def _deviation(phase: Phase, run: dict) -> PhaseDeviation:
+    q, qp = run["q"], run["planned_q"]
+    joint = np.abs(q[:, BASE_DOF:] - qp[:, BASE_DOF:]).max(axis=1)
+    force_err = np.linalg.norm(run["forces"] - run["planned_forces"], axis=-1)
+    return PhaseDeviation(
+        phase=phase.index, swing_leg=phase.swing_leg, start_s=phase.start_s, end_s=phase.end_s,
+        steps=run["t"].size - 1,
+        max_joint_error_rad=float(joint.max()),
+        final_joint_error_rad=float(joint[-1]),
+        max_trunk_position_error_m=float(np.linalg.norm(q[:, :2] - qp[:, :2], axis=1).max()),
+        max_trunk_yaw_error_rad=float(np.abs(q[:, 2] - qp[:, 2]).max()),
+        max_stance_drift_m=float(run["drift"].max()),
+        max_force_error_N=float(force_err.max()),
+        max_planned_force_N=float(np.linalg.norm(run["planned_forces"], axis=-1).max()),
+        unstable_rate_1_s=run["unstable_rate"],
+    )
+
+
+def simulate_gait(robot: Robot, gait: Gait, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
+                  omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA,
+                  restart_s: float | None = None) -> SimulationResult:
+    """Forward-simulate every phase of `gait` under the planned torques of `traj_fn` (e.g. `lambda t:
+    ocp.trajectory(x, t)`), each from the planned state at its start; compare with the plan.
+
+    `restart_s=None`: open loop through each phase. A number: reset to the plan every `restart_s`
+    (multiple shooting), which separates the consistency of torques and motion from open-loop growth.
+    """
+    runs = [simulate_phase(robot, phase, traj_fn, dt_s, omega, zeta, restart_s) for phase in gait.phases]
+
+    def cat(key):
+        return np.concatenate([r[key] for r in runs])
+
+    return SimulationResult(
+        t=cat("t"), phase=np.concatenate([np.full(r["t"].size, p.index) for r, p in zip(runs, gait.phases)]),
+        q=cat("q"), v=cat("v"), contact_forces=cat("forces"), tau=cat("tau"), planned_q=cat("planned_q"),
+        planned_forces=cat("planned_forces"), stance_drift_m=cat("drift"),
+        phases=tuple(_deviation(p, r) for p, r in zip(gait.phases, runs)),
+        dt_s=dt_s, baumgarte_omega=omega, baumgarte_zeta=zeta, restart_s=restart_s,
+    )
+
+
+def simulation_summary(result: SimulationResult) -> dict:
+    """JSON-ready figures of the forward simulation for summary.json."""
+    phases = {str(d.phase): {k: (float(v) if isinstance(v, float) else v) for k, v in d.__dict__.items()
+                             if k != "phase"} for d in result.phases}
+    worst = {key: max(getattr(d, key) for d in result.phases) for key in (
+        "max_joint_error_rad", "max_trunk_position_error_m", "max_trunk_yaw_error_rad", "max_stance_drift_m",
+        "max_force_error_N")}
+    return {
+        "integrator": "RK4, fixed step, each phase from the planned state at its start",
+        "dt_s": result.dt_s,
+        "restart_s": result.restart_s,
+        "contacts": "stance feet pinned (x, y); KKT of crba/rnea/frame Jacobians (Pinocchio)",
+        "torques": "planned, analyse_torques (least sum tau^2), sampled at every RK4 stage",
+        "baumgarte": {"omega_rad_s": result.baumgarte_omega, "zeta": result.baumgarte_zeta},
+        **worst,
+        "phases": phases,
+    }
+
+
+def plot_simulation(path: str | Path, result: SimulationResult, planned: Trajectory | None = None,
+                    title: str = "") -> Path:
+    """One PNG: joint angles planned vs simulated, contact forces planned vs simulated, errors (log scale).
+
+    `planned` (optional) is drawn as the reference curve of the joint angles; without it the planned
+    samples stored in `result` are used. Agg canvas, no pyplot state.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    path = Path(path)
+    fig = Figure(figsize=(11, 13), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(5, 2, sharex=True)
+    ref_t = result.t if planned is None else planned.t
+    ref_q = result.planned_q if planned is None else planned.q
+    colours = ("C0", "C1", "C2")
+    for leg in range(3):
+        for c, name in enumerate(("hip", "knee")):
+            ax = axes[leg, c]
+            j = BASE_DOF + 2 * leg + c
+            ax.plot(ref_t, np.degrees(ref_q[:, j]), color="0.6", lw=2.5, label="planned")
+            ax.plot(result.t, np.degrees(result.q[:, j]), color=colours[leg], lw=1.0, ls="--", label="simulated")
+            ax.set_ylabel(f"leg {leg + 1} {name} (deg)")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    for c, comp in enumerate(("x", "y")):
+        ax = axes[3, c]
+        for leg in range(3):
+            ax.plot(result.t, result.planned_forces[:, leg, c] * 1e3, color=colours[leg], lw=2.5, alpha=0.35)
+            ax.plot(result.t, result.contact_forces[:, leg, c] * 1e3, color=colours[leg], lw=1.0, ls="--",
+                    label=f"foot {leg + 1}")
+        ax.set_ylabel(f"wall force {comp} (mN)")
+    axes[3, 0].legend(loc="best", fontsize=8, title="thick: planned, dashed: simulated")
+    tiny = 1e-18
+    axes[4, 0].semilogy(result.t, result.joint_error_rad + tiny, color="k", lw=1.0, label="max |joint error| (rad)")
+    trunk = np.linalg.norm(result.q[:, :2] - result.planned_q[:, :2], axis=1)
+    axes[4, 0].semilogy(result.t, trunk + tiny, color="C3", lw=1.0, label="trunk position error (m)")
+    axes[4, 0].legend(loc="best", fontsize=8)
+    force_err = np.linalg.norm(result.contact_forces - result.planned_forces, axis=-1).max(axis=1)
+    axes[4, 1].semilogy(result.t, force_err + tiny, color="k", lw=1.0, label="max |force error| (N)")
+    axes[4, 1].semilogy(result.t, result.stance_drift_m.max(axis=1) + tiny, color="C3", lw=1.0,
+                        label="stance-foot drift (m)")
+    axes[4, 1].legend(loc="best", fontsize=8)
+    for ax in axes[4]:
+        ax.set_xlabel("t (s)")
+    for ax in axes.ravel():
+        for d in result.phases[1:]:
+            ax.axvline(d.start_s, color="0.85", lw=0.8, zorder=0)
+    fig.suptitle(title or f"forward simulation (RK4, {result.dt_s * 1e3:g} ms) vs plan")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    fig.clear()
+    os.replace(tmp, path)
+    return path
