@@ -307,6 +307,13 @@ def simulation_summary(result: SimulationResult) -> dict:
     }
 
 
+def _clip_to(ax, reference: np.ndarray, pad: float) -> None:
+    """y-limits around the planned curves: a diverging simulation leaves the panel, the error panel shows it."""
+    lo, hi = float(np.nanmin(reference)), float(np.nanmax(reference))
+    pad = max(pad, 0.2 * (hi - lo))
+    ax.set_ylim(lo - pad, hi + pad)
+
+
 def plot_simulation(path: str | Path, result: SimulationResult, planned: Trajectory | None = None,
                     title: str = "") -> Path:
     """One PNG: joint angles planned vs simulated, contact forces planned vs simulated, errors (log scale).
@@ -331,6 +338,7 @@ def plot_simulation(path: str | Path, result: SimulationResult, planned: Traject
             ax.plot(ref_t, np.degrees(ref_q[:, j]), color="0.6", lw=2.5, label="planned")
             ax.plot(result.t, np.degrees(result.q[:, j]), color=colours[leg], lw=1.0, ls="--", label="simulated")
             ax.set_ylabel(f"leg {leg + 1} {name} (deg)")
+            _clip_to(ax, np.degrees(ref_q[:, j]), 5.0)
     axes[0, 0].legend(loc="best", fontsize=8)
     for c, comp in enumerate(("x", "y")):
         ax = axes[3, c]
@@ -339,6 +347,7 @@ def plot_simulation(path: str | Path, result: SimulationResult, planned: Traject
             ax.plot(result.t, result.contact_forces[:, leg, c] * 1e3, color=colours[leg], lw=1.0, ls="--",
                     label=f"foot {leg + 1}")
         ax.set_ylabel(f"wall force {comp} (mN)")
+        _clip_to(ax, result.planned_forces[:, :, c] * 1e3, 50.0)
     axes[3, 0].legend(loc="best", fontsize=8, title="thick: planned, dashed: simulated")
     tiny = 1e-18
     axes[4, 0].semilogy(result.t, result.joint_error_rad + tiny, color="k", lw=1.0, label="max |joint error| (rad)")

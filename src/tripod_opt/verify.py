@@ -147,6 +147,10 @@ def _check(family: str, excess: np.ndarray, phase: np.ndarray, time: np.ndarray,
     return FamilyCheck(family, max(worst, 0.0), int(phase[k]), float(time[k]), points, labels[k], worst, enforced)
 
 
+def _cat(parts: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
 def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyCheck]:
     """Worst violation of every enabled constraint family, plus the extra checks, on the fine grid.
 
@@ -167,8 +171,7 @@ def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyChe
             phase.append(block.phase)
             time.append(block.time_s)
             labels.extend([block.label] * block.size)
-        cat = (lambda parts: np.concatenate(parts) if parts else np.zeros(0))
-        out[family] = _check(family, cat(excess), cat(phase), cat(time), labels)
+        out[family] = _check(family, _cat(excess), _cat(phase), _cat(time), labels)
 
     stance = traj.stance
     slip = np.linalg.norm(grid.foot_positions_m - traj.footholds, axis=-1)
