@@ -36,9 +36,9 @@ def transfer_schedule(transfer_s: float = 0.3, swing_s: float = 1.7) -> list[dic
 
 def config(nodes: int = 3, trunk: str = "paper", constraints: dict | None = None, margin: float = 0.0,
            phases: list[dict] | None = None, ipopt: dict | None = None, scheme: str = "hermite_simpson",
-           weights: dict | None = None):
+           weights: dict | None = None, points: int = 4):
     table = {
-        "ocp": {"nodes_per_phase": nodes, "scheme": scheme, "trunk": {"mode": trunk},
+        "ocp": {"nodes_per_phase": nodes, "scheme": scheme, "points_per_interval": points, "trunk": {"mode": trunk},
                 "constraints": constraints or {}, "weights": weights or {}, "ipopt": {**QUIET, **(ipopt or {})}},
         "stability": {"zmp_margin_m": margin},
     }

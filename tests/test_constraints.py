@@ -58,7 +58,8 @@ def _block(ocp, x, family, label_part):
 
 
 def test_blocks_are_well_formed(paper):
-    assert {b.family for b in paper.blocks} == set(FAMILIES) - {"stance", "periodic"}  # paper trunk: periodic
+    fixed_trunk = {"periodic", "trunk_bounds"}
+    assert {b.family for b in paper.blocks} == set(FAMILIES) - {"stance"} - fixed_trunk
     for b in paper.blocks:
         for arr in (b.lower, b.upper, b.phase, b.time_s, b.scale):
             assert arr.shape == (b.size,), (b.family, b.label)
@@ -168,7 +169,7 @@ def _zmp_margins_m(ocp, x):
         ia, ib = (leg - 1 for leg in phase.stance_legs)
         pa, pb = phase.footholds_start_m[ia], phase.footholds_start_m[ib]
         length = np.linalg.norm(pb - pa)
-        from_rows = np.minimum(rows[:, 0], rows[:, 1]) / rows[:, 2] * length + ocp.cfg.stability.zmp_margin_m
+        from_rows = np.minimum(rows[:, 0], rows[:, 1]) / rows[:, 2] * length + ocp.points.zmp_margin_m
         ref = zmp_on_support_line(pa, pb, forces[cols, ia], forces[cols, ib]).margin_m
         out[phase.index] = (cols, from_rows, ref, rows[:, 2])
     return out
@@ -191,10 +192,11 @@ def test_zmp_violated_in_the_swing_of_leg_2_only(paper, xc, which):
         assert np.all(normal > 0)
         assert (ref.min() < 0) == (phase == 1)
     # the family's worst violation, in N·m, is the margin in metres times σ(d × F) / |d|
-    cols, from_rows, _, normal = margins[1]
+    cols, _, ref, normal = margins[1]
     phase = paper.gait.phases[1]
     length = np.linalg.norm(np.subtract(*phase.footholds_start_m[[2, 0]]))
-    assert paper.violations(x)["zmp"] == pytest.approx(np.max(-from_rows * normal / length), rel=1e-9)
+    required = paper.points.zmp_margin_m  # the configured margin (0 here) plus the OCP's point buffer
+    assert paper.violations(x)["zmp"] == pytest.approx(np.max((required - ref) * normal / length), rel=1e-9)
 
 
 def test_zmp_of_the_warm_start_matches_the_baseline(paper):
@@ -219,7 +221,8 @@ def test_zmp_margin_shifts_the_rows_by_the_margin(paper):
     worst_a, worst_b = paper.violations(paper.x0)["zmp"], with_margin.violations(with_margin.x0)["zmp"]
     cols, _, ref, normal = b[1]
     length = np.linalg.norm(np.subtract(*paper.gait.phases[1].footholds_start_m[[2, 0]]))
-    assert worst_b == pytest.approx(np.max((0.005 - ref) * normal / length), rel=1e-9)
+    assert with_margin.points.zmp_margin_m - paper.points.zmp_margin_m == pytest.approx(0.005, abs=1e-15)
+    assert worst_b == pytest.approx(np.max((with_margin.points.zmp_margin_m - ref) * normal / length), rel=1e-9)
     assert worst_b > worst_a
 
 

@@ -1,0 +1,161 @@
+"""End to end: small solves of the gait OCP, verified on a 10× finer grid with numpy and Pinocchio."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from problems import ROBOT, build, point_forces, point_trajectory, transfer_schedule
+from tripod_opt.baseline import baseline_trajectory
+from tripod_opt.dynamics import analyse_torques
+from tripod_opt.kinematics import foot_rates_core
+from tripod_opt.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
+from tripod_opt.model import BASE_DOF
+
+NODES = 4
+MARGIN_M = 0.005
+LIMIT_TOL = 1e-7
+# Path constraints are imposed at the constraint points only (4 per interval). Between them this small
+# problem (N = 4) is measured to dip below them: ZMP margin 4.915 mm (85 µm short) in phase 1, the hip of
+# leg 2 2.6 mrad past its lower limit at t = 5.53 s (it rides the limit at the points 5.469 and 5.575 s),
+# trunk y offset 25.1 mm against a 20 mm node bound. The fine-grid checks below allow exactly that much
+# (see the report of issue 4); at the constraint points every family holds to LIMIT_TOL.
+BETWEEN_POINTS_ZMP_M = 2e-4
+BETWEEN_POINTS_Q_RAD = 5e-3
+BETWEEN_NODES_TRUNK_M = 7e-3
+
+
+@pytest.fixture(scope="session")
+def solved():
+    ocp = build(nodes=NODES, trunk="free", margin=MARGIN_M, phases=transfer_schedule())
+    return ocp, ocp.solve()
+
+
+@pytest.fixture(scope="session")
+def fine(solved):
+    """The solution on 10× the collocation grid of every phase, least-Στ² forces (as the experiment)."""
+    ocp, result = solved
+    t = np.unique(np.concatenate([
+        np.linspace(p.start_s, p.end_s, 10 * NODES + 1) for p in ocp.gait.phases
+    ]))
+    return analyse_gait(ROBOT, "optimal", ocp.trajectory(result.x, t))
+
+
+def test_solve_succeeds(solved):
+    ocp, result = solved
+    assert result.status == "Solve_Succeeded" and result.success
+    assert 0 < result.iterations < 1000
+    assert set(result.cost_terms) == {"tau_sq", "acc_reg"}
+    assert set(result.worst_violation) == {b.family for b in ocp.blocks}
+    assert max(result.worst_violation.values()) <= LIMIT_TOL
+    assert result.cost_terms == ocp.cost_terms(result.x)
+
+
+def test_resampling_reproduces_the_constraint_points(solved):
+    """ocp.trajectory (numpy) and the NLP's symbolic points agree: the motion is the one that was optimised."""
+    ocp, result = solved
+    traj = point_trajectory(ocp, result.x)
+    fn = ca.Function("pts", [ocp.x], [ocp.points.q, ocp.points.v, ocp.points.a])
+    for name, value in zip("qva", fn(result.x)):
+        np.testing.assert_allclose(getattr(traj, name), np.array(value).T, rtol=1e-9, atol=1e-9)
+    tau = analyse_torques(ROBOT, traj, point_forces(ocp, result.x))
+    assert np.abs(tau.base_residual).max() <= 1e-9  # dynamics with the optimiser's own forces
+    assert np.all(np.abs(tau.tau) <= ROBOT.tau_max + LIMIT_TOL)
+
+
+def test_fine_grid_stance_feet_do_not_slip(fine):
+    assert fine.slip_m.max() <= 1e-6
+    assert np.abs(fine.torques.base_residual).max() <= 1e-9
+
+
+def test_fine_grid_zmp_margin_in_every_swing_phase(solved, fine):
+    ocp, _ = solved
+    margins = zmp_min_margin_by_phase(ocp.gait, fine)
+    assert sorted(margins) == ["1", "3", "5"]
+    for phase, margin in margins.items():
+        assert margin >= MARGIN_M - BETWEEN_POINTS_ZMP_M, (phase, margin)
+
+
+def test_fine_grid_limits(fine):
+    q, v, tau = fine.traj.q[:, BASE_DOF:], fine.traj.v[:, BASE_DOF:], fine.torques.tau
+    assert np.all(q >= ROBOT.q_lower - BETWEEN_POINTS_Q_RAD) and np.all(q <= ROBOT.q_upper + BETWEEN_POINTS_Q_RAD)
+    assert np.all(np.abs(v) <= ROBOT.v_max + LIMIT_TOL)
+    assert np.all(np.abs(tau) <= ROBOT.tau_max + LIMIT_TOL)
+
+
+def test_trunk_bounds_hold_at_the_nodes(solved):
+    ocp, result = solved
+    grid = ocp.channels["trunk"].grid
+    traj = ocp.trajectory(result.x, grid.node_times)
+    tr = ocp.cfg.ocp.trunk
+    line = ocp.gait.trunk_start_m[1] + ocp.gait.stride_m * grid.node_times / ocp.gait.cycle_s
+    assert np.all(np.abs(traj.q[:, 0]) <= tr.x_bounds_m[1] + LIMIT_TOL)
+    assert np.all(np.abs(traj.q[:, 1] - line) <= tr.y_offset_bounds_m[1] + LIMIT_TOL)
+    assert np.all(np.abs(traj.q[:, 2]) <= tr.yaw_bounds_rad[1] + LIMIT_TOL)
+
+
+def test_fine_grid_trunk_bounds(solved, fine):
+    ocp, _ = solved
+    tr = ocp.cfg.ocp.trunk
+    q = fine.traj.q
+    line = ocp.gait.trunk_start_m[1] + ocp.gait.stride_m * fine.traj.t / ocp.gait.cycle_s
+    # bounds are simple bounds on the nodes; between nodes allow what the polynomial may overshoot
+    tol = BETWEEN_NODES_TRUNK_M
+    assert np.all(q[:, 0] >= tr.x_bounds_m[0] - tol) and np.all(q[:, 0] <= tr.x_bounds_m[1] + tol)
+    assert np.all(np.abs(q[:, 1] - line) <= max(np.abs(tr.y_offset_bounds_m)) + tol)
+    assert np.all(np.abs(q[:, 2]) <= max(np.abs(tr.yaw_bounds_rad)) + 1e-2)
+
+
+def test_swing_feet_land_at_rest_on_the_new_footholds(solved):
+    ocp, result = solved
+    for phase in ocp.gait.swing_phases:
+        i = phase.swing_leg - 1
+        traj = ocp.trajectory(result.x, np.array([phase.start_s, phase.end_s - 1e-12]))
+        feet = analyse_torques(ROBOT, traj).foot_positions_m[:, i]
+        np.testing.assert_allclose(feet[0], phase.footholds_start_m[i], atol=1e-6)
+        np.testing.assert_allclose(feet[1], phase.footholds_end_m[i], atol=1e-6)
+        j = BASE_DOF + 2 * i
+        for k in range(2):
+            q, v, a = traj.q[k], traj.v[k], traj.a[k]
+            vel, _ = foot_rates_core(ROBOT.legs[i], q[:3], v[:3], a[:3], q[j], q[j + 1], v[j], v[j + 1], a[j],
+                                     a[j + 1])
+            np.testing.assert_allclose(vel, 0.0, atol=1e-6)
+
+
+def test_the_cycle_is_periodic(solved):
+    ocp, result = solved
+    traj = ocp.trajectory(result.x, np.array([0.0, ocp.gait.cycle_s]))
+    shift = np.zeros(9)
+    shift[1] = ocp.gait.stride_m
+    np.testing.assert_allclose(traj.q[1], traj.q[0] + shift, atol=1e-6)
+    np.testing.assert_allclose(traj.v[1], traj.v[0], atol=1e-6)
+
+
+def test_optimum_beats_the_baseline(solved, fine):
+    ocp, result = solved
+    t = fine.traj.t
+    base = analyse_gait(ROBOT, "baseline", baseline_trajectory(ROBOT, ocp.gait, ocp.cfg.robot.knee_branch, t=t))
+    optimal, baseline = gait_summary(ocp.gait, fine), gait_summary(ocp.gait, base)
+    assert optimal["tau_sq_integral_N2m2s"] < baseline["tau_sq_integral_N2m2s"]
+    # the NLP's quadrature of the same motion agrees with the fine-grid trapezoid (forces may differ
+    # by the free internal force, which least-Στ² resolution can only lower)
+    assert optimal["tau_sq_integral_N2m2s"] <= result.cost_terms["tau_sq"] * (1 + 1e-2)
+    assert optimal["tau_sq_integral_N2m2s"] == pytest.approx(result.cost_terms["tau_sq"], rel=5e-2)
+
+
+def test_paper_trunk_with_zmp_is_infeasible():
+    """The paper's trunk line and footholds put the ZMP outside the support line in the swing of leg 2."""
+    ocp = build(nodes=3, ipopt={"max_iter": 200})
+    result = ocp.solve()
+    assert not result.success
+    assert result.status != "Solve_Succeeded"
+    assert result.worst_violation["zmp"] > 1e-3  # N·m, the ZMP family is what cannot be met
+
+
+def test_paper_trunk_without_zmp_solves():
+    ocp = build(nodes=3, constraints={"zmp": False}, ipopt={"max_iter": 300})
+    result = ocp.solve()
+    assert result.status == "Solve_Succeeded"
+    assert max(result.worst_violation.values()) <= LIMIT_TOL
+    assert result.cost_terms["tau_sq"] < ocp.cost_terms(ocp.x0)["tau_sq"]
