@@ -31,7 +31,14 @@ Extra checks, not families of the NLP:
 - ``zmp_margin``: configured margin minus the signed ZMP margin (m) of
   `stability.trajectory_zmp`, over the swing phases;
 - ``trunk_bounds``: the trunk pose bounds of `[ocp.trunk]` (simple bounds on the
-  trunk's node values in the NLP) between the nodes, in m and rad.
+  trunk's node values in the NLP) between the nodes, in m and rad;
+- ``continuity``: jumps of the channels (trunk pose and rate, swing joints and
+  rates) across their interior nodes — the collocation continuity rows, which
+  are no family; 1e-12 s either side of each node.
+
+The ZMP family and margin are checked against the *configured* margin
+(`stability.zmp_margin_m`), not the optimiser's buffered one
+(margin + `ocp.zmp_buffer_m` at the constraint points).
 
 Violations are physical: a family's worst violation is max(lower − value,
 value − upper) over its rows in the rows' own unit (see `UNITS`), 0 when satisfied.
@@ -46,6 +53,7 @@ import numpy as np
 
 from tripod_opt import constraints as cons
 from tripod_opt.dynamics import analyse_torques
+from tripod_opt.model import BASE_DOF
 from tripod_opt.stability import trajectory_zmp
 from tripod_opt.trajectory import Trajectory
 
@@ -64,6 +72,7 @@ UNITS = {
     "stance_slip": "m",
     "zmp_margin": "m",
     "trunk_bounds": "m, rad",
+    "continuity": "m, rad, m/s, rad/s",
 }
 
 
@@ -188,7 +197,35 @@ def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyChe
 
     if ocp.free_trunk:
         out["trunk_bounds"] = _trunk_bounds(ocp, traj)
+    out["continuity"] = _continuity(ocp, x)
     return out
+
+
+def _continuity(ocp, x: np.ndarray) -> FamilyCheck:
+    """Jumps |q(t⁺) − q(t⁻)|, |v(t⁺) − v(t⁻)| of the channels at their interior nodes (the NLP's defect rows).
+
+    Trunk coordinates at every interior trunk node; swing joints at the nodes inside their phase (at a
+    phase switch a leg changes from swing to stance definition and is covered by the ``swing`` family).
+    """
+    excess, phase, time, labels = [], [], [], []
+    for name, ch in ocp.channels.items():
+        nodes = ch.grid.node_times[1:-1]
+        if nodes.size == 0:
+            continue
+        if name == "trunk":
+            cols = slice(0, 3)
+        else:
+            leg = ocp.gait.phases[int(name.removeprefix("swing"))].swing_leg
+            cols = slice(BASE_DOF + 2 * (leg - 1), BASE_DOF + 2 * leg)
+        right = ocp.trajectory(x, nodes)
+        left = ocp.trajectory(x, nodes - SWITCH_EPS_S)
+        jump = np.maximum(np.abs(right.q[:, cols] - left.q[:, cols]).max(axis=1),
+                          np.abs(right.v[:, cols] - left.v[:, cols]).max(axis=1))
+        excess.append(jump)
+        phase.append(right.phase)
+        time.append(nodes)
+        labels.extend([f"{name} channel at a node"] * nodes.size)
+    return _check("continuity", _cat(excess), _cat(phase), _cat(time), labels)
 
 
 def _trunk_bounds(ocp, traj: Trajectory) -> FamilyCheck:

@@ -1,0 +1,142 @@
+"""Fine-grid verification of a solved gait: every family re-checked by the same code as the optimiser.
+
+The small problem is the free-trunk gait with a 0.3 s transfer phase before each swing, 4 nodes per
+phase and a 5 mm ZMP margin (solved in ~3 s). Measured on it (refine = 10, 41 points per phase):
+dynamics 2e-16, stance slip 5e-13 m, swing 4e-13, periodic 1e-16, velocity and torque limits 0; ZMP
+margin held (the optimiser's 0.1 mm buffer at the constraint points covers the dips between them —
+without it the margin dipped by 0.19 mm). Between the nodes the swing joints' limits and the trunk box
+(simple bounds at the nodes only) are exceeded slightly: 2e-4 rad (a swing hip), 2e-5 m (trunk y),
+reach 1.5e-6 m²; the tests bound those dips loosely.
+"""
+
+from __future__ import annotations
+
+import json
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tripod_opt.config import parse_config
+from tripod_opt.gait import build_gait
+from tripod_opt.model import load_robot
+from tripod_opt.ocp import GaitOcp
+from tripod_opt.verify import fine_grid_times, verification_summary, verification_table, verify_solution
+
+MARGIN = 0.005
+PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 2, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 3, "duration_s": 1.7}]
+
+
+def small_config(margin: float = MARGIN):
+    return parse_config({"gait": {"phases": PHASES}, "stability": {"zmp_margin_m": margin},
+                         "ocp": {"nodes_per_phase": 4, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0}}})
+
+
+@pytest.fixture(scope="module")
+def solved():
+    robot = load_robot()
+    cfg = small_config()
+    gait = build_gait(cfg.gait)
+    ocp = GaitOcp(robot, gait, cfg)
+    res = ocp.solve()
+    assert res.success, res.status
+    return robot, gait, ocp, res.x
+
+
+EXACT = {"continuity": 1e-8, "dynamics": 1e-8, "swing": 1e-8, "periodic": 1e-8, "stance_slip": 1e-6,
+         "velocity_limits": 1e-6,
+         "torque_limits": 1e-6}
+
+
+def test_grid_is_refined_collocation_grid(solved):
+    _, gait, ocp, _ = solved
+    t, labels = fine_grid_times(ocp, refine=10)
+    for phase in gait.phases:
+        tp = t[labels == phase.index]
+        assert tp.size == 10 * 4 + 1
+        assert tp[0] == phase.start_s and phase.end_s - tp[-1] == pytest.approx(1e-12, abs=1e-14)
+    # refine = points_per_interval reproduces the optimiser's own constraint points
+    t_pts, labels_pts = fine_grid_times(ocp, refine=ocp.points_per_interval)
+    np.testing.assert_allclose(t_pts, ocp.t, atol=1e-11)
+    np.testing.assert_array_equal(labels_pts, ocp.point_phase)
+
+
+def test_solution_satisfies_every_family_at_the_constraint_points(solved):
+    _, _, ocp, x = solved
+    checks = verify_solution(ocp, x, refine=ocp.points_per_interval)
+    enabled = [f for f in ("dynamics", "swing", "zmp", "reach", "joint_limits", "velocity_limits", "torque_limits",
+                           "periodic")]
+    assert set(enabled) <= set(checks) and {"stance_slip", "zmp_margin", "trunk_bounds"} <= set(checks)
+    for name, check in checks.items():
+        if name == "trunk_bounds":  # simple bounds at the nodes only
+            continue
+        assert check.violation <= EXACT.get(name, 1e-6), (name, check)
+    assert checks["zmp_margin"].points == 3 * 16 + 3  # the swing phases' points
+    assert checks["stance"].points == 0 and checks["stance"].label == "no rows"
+    # at the nodes the trunk box holds too
+    assert verify_solution(ocp, x, refine=1)["trunk_bounds"].violation <= 1e-6
+
+
+def test_fine_grid_exact_families_and_measured_dips(solved):
+    _, _, ocp, x = solved
+    checks = verify_solution(ocp, x, refine=10)
+    for name, tol in EXACT.items():
+        assert checks[name].violation <= tol, (name, checks[name])
+        assert checks[name].points > 0
+    assert checks["dynamics"].points == 6 * 41
+    # between constraint points: measured dips of 0.1–0.2 mm (ZMP), 2.6 mrad (a swing hip), 5 mm (trunk y)
+    assert checks["zmp_margin"].violation <= 5e-4
+    assert checks["joint_limits"].violation <= 0.02
+    assert checks["trunk_bounds"].violation <= 0.01
+    assert checks["reach"].violation <= 1e-4
+
+
+def test_raised_margin_is_reported_in_the_right_phase_by_the_right_amount(solved):
+    robot, gait, ocp, x = solved
+    base = verify_solution(ocp, x, refine=10)["zmp_margin"]
+    strict = GaitOcp(robot, gait, small_config(margin=0.008))  # same decision layout, stricter requirement
+    checks = verify_solution(strict, x, refine=10)
+    zm = checks["zmp_margin"]
+    assert zm.violation == pytest.approx(0.003 + base.worst_excess, abs=1e-12)
+    assert 0.003 - ocp.ocp.zmp_buffer_m - 1e-6 <= zm.violation <= 0.0035
+    assert zm.phase == base.phase and gait.phases[zm.phase].is_swing
+    assert checks["zmp"].violation > 0 and gait.phases[checks["zmp"].phase].is_swing
+    assert checks["dynamics"].violation <= 1e-8  # the motion did not change
+
+
+def test_trunk_yaw_pushed_past_its_bound(solved):
+    _, gait, ocp, x = solved
+    trunk = ocp.channels["trunk"]
+    where = np.array(ca.Function("index", [ocp.x], [trunk.sym])(np.arange(x.size, dtype=float))).astype(int)
+    phase = gait.phases[3]
+    k = int(np.argmin(np.abs(trunk.grid.node_times - (phase.start_s + 0.5 * phase.duration_s))))
+    t_node = trunk.grid.node_times[k]
+    x_bad = x.copy()
+    # the yaw at the start of interval k (the next interval's start is a separate column, tied to it
+    # by a continuity row): 0.75 rad against the bound 0.6 rad, a jump of ~0.84 rad at the node
+    col = trunk.grid.col_q(k)
+    before = x[where[2, col]] * trunk.scale[2]
+    x_bad[where[2, col]] = 0.75 / trunk.scale[2]
+    checks = verify_solution(ocp, x_bad, refine=10)
+    tb = checks["trunk_bounds"]
+    assert tb.phase == 3 and tb.label == "trunk yaw (rad)"
+    assert t_node <= tb.time_s <= trunk.grid.node_times[k + 1]
+    assert 0.15 <= tb.violation <= 0.25
+    jump = checks["continuity"]
+    assert jump.phase == 3 and jump.time_s == pytest.approx(t_node)
+    assert jump.violation == pytest.approx(0.75 - before, rel=1e-6)
+    # so far from the plan leg 3 cannot reach its foothold: the clipped IK shows as slip, as it should
+    assert checks["reach"].phase == 3 and checks["stance_slip"].phase == 3
+
+
+def test_table_and_summary(solved):
+    _, _, ocp, x = solved
+    checks = verify_solution(ocp, x, refine=2)
+    table = verification_table(checks)
+    lines = table.strip().splitlines()
+    assert lines[0].startswith("| check |") and len(lines) == 2 + len(checks)
+    assert any(line.startswith("| dynamics | yes |") for line in lines)
+    summary = json.loads(json.dumps(verification_summary(checks)))
+    assert summary["zmp_margin"]["unit"] == "m" and summary["stance"]["time_s"] is None
