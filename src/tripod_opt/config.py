@@ -100,6 +100,7 @@ class ConstraintsConfig:
     velocity_limits: bool = True
     torque_limits: bool = True
     periodic: bool = True  # end = start shifted by Δy
+    trunk_bounds: bool = True  # trunk pose bounds between the nodes (at the nodes they are simple bounds)
 
 
 @dataclass(frozen=True)

@@ -75,6 +75,8 @@ class PointSet:
     trunk_end: tuple[ca.MX, ca.MX] | None  # trunk (pose, rate) at t = T
     zmp_margin_m: float
     reach_epsilon_m: float
+    trunk_bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (lower 3, upper 3, paper y (M,))
+    on_trunk_node: np.ndarray | None = None  # (M,) bool: trunk here is a node variable with simple bounds
 
     @property
     def size(self) -> int:
@@ -231,6 +233,17 @@ def periodic(ps: PointSet) -> list[ConstraintBlock]:
                    ca.vertcat(p1 - p0 - shift, v1 - v0), 0.0, 0.0, scale)]
 
 
+def trunk_bounds(ps: PointSet) -> list[ConstraintBlock]:
+    """Trunk x, y − paper line, yaw within the configured bounds between the nodes too (nodes: simple bounds)."""
+    if ps.trunk_bounds is None:
+        return []
+    cols = np.flatnonzero(~ps.on_trunk_node)
+    lo, hi, y_line = ps.trunk_bounds
+    rows = ca.vertcat(ps.q[0, cols], ps.q[1, cols] - ca.DM(y_line[cols]).T, ps.q[2, cols])
+    scale = np.array([POSITION_SCALE_M, POSITION_SCALE_M, 0.1])
+    return [_block("trunk_bounds", "trunk x, y offset, yaw", ps, cols, rows, lo, hi, scale)]
+
+
 FAMILIES = {
     "dynamics": dynamics,
     "stance": stance,
@@ -241,4 +254,5 @@ FAMILIES = {
     "velocity_limits": velocity_limits,
     "torque_limits": torque_limits,
     "periodic": periodic,
+    "trunk_bounds": trunk_bounds,
 }

@@ -44,8 +44,8 @@ from tripod_opt.transcription import ChannelGrid, Scheme, simpson_weights
 
 TRUNK_SCALE = np.array([0.01, 0.01, 0.1])  # m, m, rad
 SWING_SCALE = np.array([1.0, 1.0])  # rad
-ELASTIC_PENALTY = 1e3
-HARD_FAMILIES = ("dynamics",)  # physics: never relaxed by the elastic diagnosis, the requirements are  # per unit of scaled slack, against an objective normalised to ≈ 1
+ELASTIC_PENALTY = 1e3  # per unit of scaled slack, against an objective normalised to ≈ 1
+HARD_FAMILIES = ("dynamics",)  # physics: never relaxed by the elastic diagnosis
 DEFAULT_IPOPT = {
     "max_iter": 1000,
     "tol": 1e-8,
@@ -239,7 +239,7 @@ class GaitOcp:
                                                                  SWING_SCALE, rows, lo, hi, True)
 
         q_cols, v_cols, a_cols, f_cols = [], [], [], []
-        t_all, phase_all, swing_node = [], [], []
+        t_all, phase_all, swing_node, swing_node_any = [], [], [], []
         for phase in gait.phases:
             times = _phase_point_times(phase, ocp.nodes_per_phase, self.points_per_interval)
             m = times.size
@@ -274,6 +274,7 @@ class GaitOcp:
             phase_all.append(np.full(m, phase.index))
             k = np.arange(m)
             swing_node.append((k % self.points_per_interval == 0) & phase.is_swing)
+            swing_node_any.append(k % self.points_per_interval == 0)
 
         self.t = np.concatenate(t_all)
         self.point_phase = np.concatenate(phase_all)
@@ -291,6 +292,11 @@ class GaitOcp:
             phase=self.point_phase, swing_leg=swing, on_swing_node=np.concatenate(swing_node), footholds=footholds,
             trunk_start=None if ends is None else ends[0], trunk_end=None if ends is None else ends[1],
             zmp_margin_m=self.cfg.stability.zmp_margin_m + ocp.zmp_buffer_m, reach_epsilon_m=self.cfg.reach.epsilon_m,
+            trunk_bounds=None if trunk is None else (
+                np.array([ocp.trunk.x_bounds_m[0], ocp.trunk.y_offset_bounds_m[0], ocp.trunk.yaw_bounds_rad[0]]),
+                np.array([ocp.trunk.x_bounds_m[1], ocp.trunk.y_offset_bounds_m[1], ocp.trunk.yaw_bounds_rad[1]]),
+                np.array([gait.paper_trunk(t)[0][1] for t in self.t])),
+            on_trunk_node=np.concatenate(swing_node_any),
         )
 
         # constraint rows: collocation continuity (always), then the enabled families
