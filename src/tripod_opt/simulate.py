@@ -41,12 +41,21 @@ Euclidean), each phase separately from the planned state at its start: the
 baseline's joint velocities jump at a switch (the paper's LSPB scheme,
 DESIGN.md), and resetting keeps the per-phase figures about the phase itself.
 
-What the deviation means. With exact τ at the RK4 stages, a deviation has two
-sources: RK4's truncation error (O(h⁴) globally, ~1e-12 rad at 1 ms for
-these smooth motions) and its open-loop amplification — the robot hanging
-from two feet with a free swing leg is not asymptotically stable under
-feed-forward torques, so any error grows over a phase. The measured values
-are stated in the tests (`tests/test_simulate.py`) and in the report.
+What the deviation means (measured, 1 ms; `tests/test_simulate.py`). With exact
+τ at the RK4 stages a deviation has two sources: RK4's truncation error
+(fourth order: 2e-11 rad over a 2 s phase, 16× more at 2 ms) and its
+open-loop amplification. The robot hanging from its two upper feet (swing
+leg 3) is marginally stable and the baseline is reproduced open loop to
+2e-11 rad, 3e-12 N. Standing on one upper and one lower foot (swing leg 1
+or 2), or on three feet in a transfer phase, the linearised constrained
+dynamics have real eigenvalues of 15–47 /s (`unstable_rate`, e-folding in
+20–65 ms): feed-forward torques cannot hold the robot on the plan, and the
+seed error grows as e^{λt} to O(1) rad within about a second — that is the
+robot, not the integrator. Restarting from the plan every 0.1 s
+(`restart_s`, multiple shooting) isolates the consistency of torques and
+motion: ≤ 3e-11 rad for the baseline, ≤ 6e-9 rad and ≤ 1e-8 N for a small
+free-trunk optimum. Report both: the open-loop figure says how unstable the
+gait is, the restarted one that the torques realise the motion.
 """
 
 from __future__ import annotations
