@@ -70,13 +70,10 @@ def test_solution_satisfies_every_family_at_the_constraint_points(solved):
                            "periodic")]
     assert set(enabled) <= set(checks) and {"stance_slip", "zmp_margin", "trunk_bounds"} <= set(checks)
     for name, check in checks.items():
-        if name == "trunk_bounds":  # simple bounds at the nodes only
-            continue
         assert check.violation <= EXACT.get(name, 1e-6), (name, check)
     assert checks["zmp_margin"].points == 3 * 16 + 3  # the swing phases' points
     assert checks["stance"].points == 0 and checks["stance"].label == "no rows"
-    # at the nodes the trunk box holds too
-    assert verify_solution(ocp, x, refine=1)["trunk_bounds"].violation <= 1e-6
+    assert all(c.enforced for name, c in checks.items())
 
 
 def test_fine_grid_exact_families_and_measured_dips(solved):
@@ -121,7 +118,7 @@ def test_trunk_yaw_pushed_past_its_bound(solved):
     x_bad[where[2, col]] = 0.75 / trunk.scale[2]
     checks = verify_solution(ocp, x_bad, refine=10)
     tb = checks["trunk_bounds"]
-    assert tb.phase == 3 and tb.label == "trunk yaw (rad)"
+    assert tb.phase == 3 and tb.label.endswith("(row 3 of 3)")  # the yaw row
     assert t_node <= tb.time_s <= trunk.grid.node_times[k + 1]
     assert 0.15 <= tb.violation <= 0.25
     jump = checks["continuity"]

@@ -19,8 +19,9 @@ optimiser, on a numeric `PointSet` (casadi.DM instead of MX):
   that the stance feet *can* balance the motion, ``torque_limits`` tests the
   smallest torques that realise it, and ``zmp`` does not depend on the choice
   (s is independent of the free internal force, DESIGN.md);
-- ``on_swing_node`` all False: every joint is checked against its limits at
-  every point (in the NLP the swing joints at nodes are simple bounds);
+- ``on_swing_node`` and ``on_trunk_node`` all False: every joint and the trunk
+  box are checked at every point (in the NLP their node values are simple bounds);
+  ``limit_buffer_rad`` 0: the URDF limits themselves;
 - trunk (pose, rate) at t = 0 and t = T from the trajectory when the trunk is free.
 
 Extra checks, not families of the NLP:
@@ -30,8 +31,6 @@ Extra checks, not families of the NLP:
   are the closed-form IK of their footholds, so this is the check of the claim);
 - ``zmp_margin``: configured margin minus the signed ZMP margin (m) of
   `stability.trajectory_zmp`, over the swing phases;
-- ``trunk_bounds``: the trunk pose bounds of `[ocp.trunk]` (simple bounds on the
-  trunk's node values in the NLP) between the nodes, in m and rad;
 - ``continuity``: jumps of the channels (trunk pose and rate, swing joints and
   rates) across their interior nodes — the collocation continuity rows, which
   are no family; 1e-12 s either side of each node.
@@ -138,9 +137,26 @@ def fine_grid(ocp, x: np.ndarray, refine: int = 10) -> FineGrid:
         on_swing_node=np.zeros(t.size, dtype=bool), footholds=traj.footholds,
         trunk_start=trunk_start, trunk_end=trunk_end,
         zmp_margin_m=ocp.cfg.stability.zmp_margin_m, reach_epsilon_m=ocp.cfg.reach.epsilon_m,
+        trunk_bounds=_trunk_box(ocp, t) if ocp.free_trunk else None,
+        on_trunk_node=np.zeros(t.size, dtype=bool),  # check the trunk box everywhere, nodes included
     )
     return FineGrid(traj=traj, points=points, contact_forces=torques.contact_forces, tau_full=tau_full,
                     foot_positions_m=torques.foot_positions_m)
+
+
+def _trunk_box(ocp, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    tr = ocp.ocp.trunk
+    lower = np.array([tr.x_bounds_m[0], tr.y_offset_bounds_m[0], tr.yaw_bounds_rad[0]])
+    upper = np.array([tr.x_bounds_m[1], tr.y_offset_bounds_m[1], tr.yaw_bounds_rad[1]])
+    return lower, upper, np.array([ocp.gait.paper_trunk(tk)[0][1] for tk in t])
+
+
+def _row_labels(block: cons.ConstraintBlock) -> list[str]:
+    """The block's label per row, with the row's place within its point when a point has several rows."""
+    per_point = block.size // max(1, len(set(zip(block.phase.tolist(), block.time_s.tolist()))))
+    if per_point <= 1:
+        return [block.label] * block.size
+    return [f"{block.label} (row {i % per_point + 1} of {per_point})" for i in range(block.size)]
 
 
 def _check(family: str, excess: np.ndarray, phase: np.ndarray, time: np.ndarray, labels: list[str],
@@ -161,7 +177,9 @@ def _cat(parts: list[np.ndarray]) -> np.ndarray:
 
 
 def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyCheck]:
-    """Worst violation of every enabled constraint family, plus the extra checks, on the fine grid.
+    """Worst violation of every constraint family, plus the extra checks, on the fine grid.
+
+    Families switched off in the config are checked too, flagged ``enforced=False``.
 
     `ocp` is the `GaitOcp` that produced `x` (its config decides the families, bounds and margin).
     """
@@ -170,8 +188,6 @@ def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyChe
     enabled = ocp.ocp.constraints
     out: dict[str, FamilyCheck] = {}
     for family, builder in cons.FAMILIES.items():
-        if not getattr(enabled, family):
-            continue
         excess, phase, time, labels = [], [], [], []
         for block in builder(ps):
             value = np.array(block.expr, dtype=float).ravel()
@@ -179,8 +195,9 @@ def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyChe
                 excess.append(np.maximum(block.lower - value, value - block.upper))
             phase.append(block.phase)
             time.append(block.time_s)
-            labels.extend([block.label] * block.size)
-        out[family] = _check(family, _cat(excess), _cat(phase), _cat(time), labels)
+            labels.extend(_row_labels(block))
+        out[family] = _check(family, _cat(excess), _cat(phase), _cat(time), labels,
+                             bool(getattr(enabled, family, False)))
 
     stance = traj.stance
     slip = np.linalg.norm(grid.foot_positions_m - traj.footholds, axis=-1)
@@ -195,8 +212,6 @@ def verify_solution(ocp, x: np.ndarray, refine: int = 10) -> dict[str, FamilyChe
                                [f"ZMP margin below {margin:g} m (swing leg {traj.swing_leg[k]})" for k in rows],
                                enabled.zmp)
 
-    if ocp.free_trunk:
-        out["trunk_bounds"] = _trunk_bounds(ocp, traj)
     out["continuity"] = _continuity(ocp, x)
     return out
 
@@ -226,18 +241,6 @@ def _continuity(ocp, x: np.ndarray) -> FamilyCheck:
         time.append(nodes)
         labels.extend([f"{name} channel at a node"] * nodes.size)
     return _check("continuity", _cat(excess), _cat(phase), _cat(time), labels)
-
-
-def _trunk_bounds(ocp, traj: Trajectory) -> FamilyCheck:
-    tr = ocp.ocp.trunk
-    y_line = np.array([ocp.gait.paper_trunk(t)[0][1] for t in traj.t])
-    values = [traj.q[:, 0], traj.q[:, 1] - y_line, traj.q[:, 2]]
-    bounds = [tr.x_bounds_m, tr.y_offset_bounds_m, tr.yaw_bounds_rad]
-    names = ["trunk x (m)", "trunk y − paper line (m)", "trunk yaw (rad)"]
-    excess = np.stack([np.maximum(lo - v, v - hi) for v, (lo, hi) in zip(values, bounds)], axis=1)  # (K, 3)
-    k = np.arange(traj.t.size)
-    return _check("trunk_bounds", excess.ravel(), np.repeat(traj.phase, 3), np.repeat(traj.t, 3),
-                  [names[i] for _ in k for i in range(3)])
 
 
 def verification_table(checks: dict[str, FamilyCheck]) -> str:
