@@ -267,7 +267,8 @@ def _expected_joint_violation(ocp, x, values_name, lower, upper):
     ("velocity_limits", "v", "col_v", 30.0),  # rad/s
 ])
 def test_joint_rows_against_urdf_limits(paper, xc, family, name, col, shift):
-    lower, upper = (ROBOT.q_lower, ROBOT.q_upper) if name == "q" else (-ROBOT.v_max, ROBOT.v_max)
+    buffer = paper.points.limit_buffer_rad if name == "q" else 0.0  # joint rows are tightened by the buffer
+    lower, upper = (ROBOT.q_lower + buffer, ROBOT.q_upper - buffer) if name == "q" else (-ROBOT.v_max, ROBOT.v_max)
     assert paper.violations(xc)[family] == 0.0
     assert _expected_joint_violation(paper, xc, name, lower, upper) == 0.0
     grid = paper.channels["swing0"].grid

@@ -16,14 +16,13 @@ from tripod_opt.model import BASE_DOF
 NODES = 4
 MARGIN_M = 0.005
 LIMIT_TOL = 1e-7
-# Path constraints are imposed at the constraint points only (4 per interval). Between them this small
-# problem (N = 4) is measured to dip below them: ZMP margin 4.915 mm (85 µm short) in phase 1, the hip of
-# leg 2 2.6 mrad past its lower limit at t = 5.53 s (it rides the limit at the points 5.469 and 5.575 s),
-# trunk y offset 25.1 mm against a 20 mm node bound. The fine-grid checks below allow exactly that much
-# (see the report of issue 4); at the constraint points every family holds to LIMIT_TOL.
-BETWEEN_POINTS_ZMP_M = 2e-4
-BETWEEN_POINTS_Q_RAD = 5e-3
-BETWEEN_NODES_TRUNK_M = 7e-3
+# Path constraints are imposed at the constraint points only (4 per interval). Without the point buffers
+# (ocp.zmp_buffer_m, ocp.limit_buffer_rad) this small problem (N = 4) was measured to cross them in
+# between: ZMP margin 4.915 mm in phase 1, a hip 2.6 mrad past its limit, trunk y offset 25.1 mm against
+# 20 mm. With the buffers the fine grid must meet the configured limits themselves, to these tolerances.
+BETWEEN_POINTS_ZMP_M = 1e-6
+BETWEEN_POINTS_Q_RAD = 1e-7
+BETWEEN_NODES_TRUNK_M = 1e-6
 
 
 @pytest.fixture(scope="session")
@@ -104,7 +103,7 @@ def test_fine_grid_trunk_bounds(solved, fine):
     tol = BETWEEN_NODES_TRUNK_M
     assert np.all(q[:, 0] >= tr.x_bounds_m[0] - tol) and np.all(q[:, 0] <= tr.x_bounds_m[1] + tol)
     assert np.all(np.abs(q[:, 1] - line) <= max(np.abs(tr.y_offset_bounds_m)) + tol)
-    assert np.all(np.abs(q[:, 2]) <= max(np.abs(tr.yaw_bounds_rad)) + 1e-2)
+    assert np.all(np.abs(q[:, 2]) <= max(np.abs(tr.yaw_bounds_rad)) + tol)
 
 
 def test_swing_feet_land_at_rest_on_the_new_footholds(solved):

@@ -25,14 +25,14 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tripod_opt.baseline import baseline_trajectory, stance_ik
 from tripod_opt.config import GaitConfig
 from tripod_opt.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
 from tripod_opt.gait import build_gait
-from tripod_opt.kinematics import inverse_kinematics, leg_rates
+from tripod_opt.kinematics import UnreachableError, inverse_kinematics, leg_rates
 from tripod_opt.model import load_robot
 from tripod_opt.stability import trajectory_zmp, zmp_on_support_line
 from tripod_opt.trajectory import Trajectory
@@ -236,7 +236,10 @@ moving = dict(
 @SETTINGS
 @given(**moving)
 def test_classical_zmp_formula_on_a_horizontal_line(pose, pose_d, pose_dd, x_feet, y0, q3, v3, a3):
-    q, v, a, feet = _moving_state(pose, pose_d, pose_dd, x_feet, y0, q3, v3, a3)
+    try:
+        q, v, a, feet = _moving_state(pose, pose_d, pose_dd, x_feet, y0, q3, v3, a3)
+    except UnreachableError:
+        assume(False)  # the drawn stance footholds are out of the legs' reach: not a state of the robot
     x_zmp, p = _zmp_x_from_forces(q, v, a)
     np.testing.assert_allclose(p[:2], feet, atol=1e-12)
     np.testing.assert_allclose(x_zmp, classical_x_zmp(q, v, a, y0), rtol=0, atol=1e-10)

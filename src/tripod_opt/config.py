@@ -118,6 +118,7 @@ class OcpConfig:
     points_per_interval: int = 4  # uniform constraint points per interval (even: Simpson quadrature)
     start: str = "baseline"  # warm start
     zmp_buffer_m: float = 1e-4  # added to the ZMP margin at the constraint points so it holds between them
+    limit_buffer_rad: float = 1e-3  # joint position limits tightened by this at the points, for the same reason
     hessian: str = "exact"  # "exact" (finite differences of the analytical Jacobians) or "limited-memory"
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)

@@ -75,6 +75,7 @@ class PointSet:
     trunk_end: tuple[ca.MX, ca.MX] | None  # trunk (pose, rate) at t = T
     zmp_margin_m: float
     reach_epsilon_m: float
+    limit_buffer_rad: float = 0.0  # joint limits tightened by this at the points (they must hold between)
     trunk_bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (lower 3, upper 3, paper y (M,))
     on_trunk_node: np.ndarray | None = None  # (M,) bool: trunk here is a node variable with simple bounds
 
@@ -209,7 +210,8 @@ def _joint_rows(ps: PointSet, values: ca.MX, lower: np.ndarray, upper: np.ndarra
 
 
 def joint_limits(ps: PointSet) -> list[ConstraintBlock]:
-    return _joint_rows(ps, ps.q, ps.robot.q_lower, ps.robot.q_upper, "joint_limits", 1.0)
+    buffer = ps.limit_buffer_rad
+    return _joint_rows(ps, ps.q, ps.robot.q_lower + buffer, ps.robot.q_upper - buffer, "joint_limits", 1.0)
 
 
 def velocity_limits(ps: PointSet) -> list[ConstraintBlock]:

@@ -287,14 +287,19 @@ class GaitOcp:
         if trunk is not None:
             p, pv, _ = trunk.at(np.array([0.0, gait.cycle_s]))
             ends = ((p[:, 0], pv[:, 0]), (p[:, 1], pv[:, 1]))
+        trunk_buffer = np.array([ocp.zmp_buffer_m, ocp.zmp_buffer_m, ocp.limit_buffer_rad])
         self.points = cons.PointSet(
             robot=robot, gait=gait, q=q, v=v, a=a, tau_full=tau_full, forces=forces, t=self.t,
             phase=self.point_phase, swing_leg=swing, on_swing_node=np.concatenate(swing_node), footholds=footholds,
             trunk_start=None if ends is None else ends[0], trunk_end=None if ends is None else ends[1],
             zmp_margin_m=self.cfg.stability.zmp_margin_m + ocp.zmp_buffer_m, reach_epsilon_m=self.cfg.reach.epsilon_m,
+            limit_buffer_rad=ocp.limit_buffer_rad,
+            # between the nodes the bounds are tightened by the same buffers as the ZMP and the joint limits
             trunk_bounds=None if trunk is None else (
-                np.array([ocp.trunk.x_bounds_m[0], ocp.trunk.y_offset_bounds_m[0], ocp.trunk.yaw_bounds_rad[0]]),
-                np.array([ocp.trunk.x_bounds_m[1], ocp.trunk.y_offset_bounds_m[1], ocp.trunk.yaw_bounds_rad[1]]),
+                np.array([ocp.trunk.x_bounds_m[0], ocp.trunk.y_offset_bounds_m[0], ocp.trunk.yaw_bounds_rad[0]])
+                + trunk_buffer,
+                np.array([ocp.trunk.x_bounds_m[1], ocp.trunk.y_offset_bounds_m[1], ocp.trunk.yaw_bounds_rad[1]])
+                - trunk_buffer,
                 np.array([gait.paper_trunk(t)[0][1] for t in self.t])),
             on_trunk_node=np.concatenate(swing_node_any),
         )
