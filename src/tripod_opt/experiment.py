@@ -24,7 +24,9 @@ from tripod_opt.model import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.ocp import GaitOcp
 from tripod_opt.report import report_markdown
 from tripod_opt.results import staged_folder, write_json, write_trajectory
+from tripod_opt.simulate import plot_simulation, simulate_gait, simulation_summary
 from tripod_opt.trajectory import sample_times
+from tripod_opt.verify import verification_summary, verify_solution
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -76,7 +78,7 @@ def _solver_entry(result, bridge_stats: dict | None = None) -> dict:
 
 
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None):
-    """Solve the OCP; return (summary entry, analysis or None, diagnosis text or None)."""
+    """Solve the OCP; return (summary entry, analysis, simulations) — analysis None if infeasible."""
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -99,7 +101,16 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
-    return entry, analysis, None
+    log("verifying on a grid 10x finer than the collocation grid")
+    checks = verify_solution(ocp, result.x, refine=10)
+    entry["verification"] = verification_summary(checks)
+    log("forward simulation of the optimal torques (RK4, 1 ms): open loop, and restarted every 0.1 s")
+    motion = lambda t: ocp.trajectory(result.x, t)  # noqa: E731
+    open_loop = simulate_gait(prep.robot, prep.gait, motion)
+    restarted = simulate_gait(prep.robot, prep.gait, motion, restart_s=0.1)
+    entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
+                                   "restart_every_0.1s": simulation_summary(restarted)}
+    return entry, analysis, (open_loop, restarted)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -120,10 +131,12 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             runs["baseline"] = (prep.baseline_gait, analysis)
             summary["gaits"]["baseline"] = gait_summary(prep.baseline_gait, analysis, None)
         if "optimal" in cfg.experiment.gaits:
-            entry, analysis, failure = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
+            entry, analysis, sims = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
             summary["gaits"]["optimal"] = entry
             if analysis is not None:
                 runs["optimal"] = (prep.gait, analysis)
+                plot_simulation(out / "forward_simulation_open_loop.png", sims[0])
+                plot_simulation(out / "forward_simulation_restarted.png", sims[1])
             else:
                 status = EXIT_INFEASIBLE
         for name, (_, analysis) in runs.items():
