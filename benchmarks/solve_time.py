@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
+import math
 import os
 import sys
 import tempfile
@@ -31,6 +32,7 @@ import time
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 from tripod_opt.config import Config, load_config, parse_config, replace_section
 from tripod_opt.gait import build_gait
@@ -42,7 +44,7 @@ EXPERIMENT = ROOT / "experiments" / "optimal_gait.toml"
 GRIDS = (10, 20, 40, 80)
 QUICK_GRIDS = (10, 20)
 DEFAULT_N = 20
-BUDGET_S = 300.0  # largest grid: cap max_iter when the predicted solve exceeds this
+BUDGET_S = 240.0  # largest grid: cap max_iter when the predicted solve exceeds this (whole run < 15 min)
 TARGET_S = 2.0  # issue 4: default grid on a 2-core machine
 FIELD_S = 0.1  # the field's fastest whole-gait planners
 HEADLINE = {
@@ -188,7 +190,51 @@ def print_breakdown(ocp: GaitOcp) -> None:
           f"≤ {FIELD_S / max(iterations, 1) * 1e3:.1f} ms/iteration.")
 
 
+class TrivialDynamics(AdamDynamics):
+    """Cheap SX stand-in for the dynamics (same shapes, nonlinear in q, v): the cost of the rest of the NLP graph."""
+
+    def __init__(self):
+        q, v, a, f = ca.SX.sym("q", 9), ca.SX.sym("v", 9), ca.SX.sym("a", 9), ca.SX.sym("f", 6)
+        tau = a + ca.sin(q) * v * v + ca.vertcat(f, f[:3]) * ca.cos(q)
+        super().__init__(ca.Function("trivial_dynamics", [q, v, a, f], [tau]))
+
+
+def hessian_call_ms(ocp: GaitOcp, repeats: int = 3) -> tuple[float, int]:
+    """ms per nlp_hess_l evaluation at (near) the warm start, all multipliers 1; its MX instruction count."""
+    solver = ca.nlpsol("s", "ipopt", {"x": ocp.x, "f": ocp.f, "g": ocp.g}, {"ipopt": ocp.ipopt_options()})
+    hess = solver.get_function("nlp_hess_l")
+    args = {"x": ocp.x0, "p": [], "lam_f": 1.0, "lam_g": np.ones(int(ocp.g.numel()))}
+    hess.call(args)
+    start = time.perf_counter()
+    for k in range(repeats):
+        hess.call({**args, "x": ocp.x0 + 1e-7 * (k + 1)})
+    return (time.perf_counter() - start) / repeats * 1e3, int(hess.n_instructions())
+
+
+def print_hessian_split(robot: Robot, cfg: Config, ocp_bridge: GaitOcp, adam: AdamDynamics | None) -> None:
+    print(f"\nnlp_hess_l alone at the warm start, N = {DEFAULT_N}, by dynamics route (mean of 3 calls):")
+    routes = [("Pinocchio bridge", ocp_bridge), ("trivial SX stand-in (no dynamics cost)",
+                                                 build(robot, cfg, TrivialDynamics())[0])]
+    if adam is not None:
+        routes.append(("ADAM SX", build(robot, cfg, adam)[0]))
+    for label, ocp in routes:
+        ms, instructions = hessian_call_ms(ocp)
+        print(f"  {label:<40}{ms:>8.1f} ms/call  ({instructions} MX instructions)")
+
+
 # --------------------------------------------------------------------------- main
+
+
+def predict_per_iteration(results: dict, n: int) -> float:
+    """Seconds per IPOPT iteration at N = n, from a power law through the two largest grids solved."""
+    sizes = sorted(results)[-2:]
+    per = [results[k][1].solve_time_s / max(results[k][1].iterations, 1) for k in sizes]
+    if len(sizes) == 1:
+        return per[0] * n / sizes[0]
+    # at least quadratic: the bridge's second-order callback output has (9 M)² rows, and CasADi's handling of
+    # it in nlp_hess_l grows with M² (an uncapped N = 80 ran > 6 min on a loaded 2-core machine)
+    power = max(math.log(per[1] / per[0]) / math.log(sizes[1] / sizes[0]), 2.0)
+    return per[1] * (n / sizes[1]) ** power
 
 
 def row(n: int, build_s: float, res: OcpResult, note: str = "") -> str:
@@ -217,10 +263,8 @@ def main() -> None:
     for n in QUICK_GRIDS if args.quick else GRIDS:
         max_iter, note = None, ""
         if n == GRIDS[-1] and results:
-            # per-iteration cost grows ~linearly with N; iterations like the largest grid so far (+50 %)
-            ref_n = max(results)
-            ref = results[ref_n][1]
-            per_iter = ref.solve_time_s / max(ref.iterations, 1) * n / ref_n
+            # per-iteration cost ~ N^p (p ≥ 2) from the two largest grids so far; iterations like them (+50 %)
+            per_iter = predict_per_iteration(results, n)
             expected_iter = int(1.5 * max(r.iterations for _, r, _ in results.values()))
             predicted = per_iter * expected_iter
             if predicted > BUDGET_S:
@@ -256,6 +300,8 @@ def main() -> None:
               f"{tau_a:.6e} vs {tau_b:.6e} (rel. diff {rel:.1e}), scaled objective rel. diff {obj_rel:.1e}")
 
     print_breakdown(ocp_bridge)
+    print_hessian_split(robot, grid_config(cfg, DEFAULT_N), ocp_bridge,
+                        None if adam_one is None else AdamDynamics(adam_one))
     print(f"\nTotal benchmark wall time {time.perf_counter() - wall_start:.0f} s")
 
 
