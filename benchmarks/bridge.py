@@ -13,8 +13,10 @@ quantity, and IPOPT on a small NLP with the exact Hessian and with L-BFGS.
 from __future__ import annotations
 
 import itertools
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -22,6 +24,9 @@ import pinocchio as pin
 
 from tripod_opt.bridge import PinocchioBridge
 from tripod_opt.model import load_robot
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from problems import base_balance_nlp  # noqa: E402  (the NLP the bridge tests solve)
 
 SIZES = (1, 30, 180)
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -128,24 +133,13 @@ def check_adam_matches(adam_one: ca.Function, bridge: PinocchioBridge) -> float:
 def ipopt_comparison(robot, n_points: int) -> list[tuple[str, str, int, float, float]]:
     """The tests' small NLP (base rows of τ balanced by a, q near a reference) with both Hessian routes."""
     rows = []
-    rng = np.random.default_rng(4)
-    q_ref = rng.uniform(-0.5, 0.5, (9, n_points))
-    v = rng.uniform(-0.5, 0.5, (9, n_points))
-    f = rng.normal(scale=0.3, size=(6, n_points))
     for route in ("exact", "limited-memory"):
         bridge = PinocchioBridge(robot, hessian=route == "exact")
-        q, a = ca.MX.sym("q", 9, n_points), ca.MX.sym("a", 9, n_points)
-        tau = bridge.inverse_dynamics(n_points)(q, v, a, f)
-        feet = bridge.foot_positions(n_points)(q)
-        nlp = {
-            "x": ca.vertcat(ca.vec(q), ca.vec(a)),
-            "f": ca.sumsqr(a) + 100.0 * ca.sumsqr(q - q_ref) + 1e3 * ca.sumsqr(tau[3:, :]),
-            "g": ca.vertcat(ca.vec(tau[:3, :]), ca.vec(feet[1, :] - q_ref[1:2, :])),
-        }
+        nlp, x0, _ = base_balance_nlp(bridge, n_points)
         options = {"print_time": False, "ipopt.print_level": 0, "ipopt.hessian_approximation": route}
         solver = ca.nlpsol("s", "ipopt", nlp, options)
         start = time.perf_counter()
-        solver(x0=ca.vertcat(ca.vec(q_ref), np.zeros(9 * n_points)), lbg=0.0, ubg=0.0)
+        solver(x0=x0, lbg=0.0, ubg=0.0)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         rows.append((route, stats["return_status"], stats["iter_count"], elapsed, bridge.stats.total_seconds))

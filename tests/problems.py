@@ -184,3 +184,23 @@ def excess(block, values: np.ndarray) -> np.ndarray:
 
 def swing_joint_slice(leg: int) -> slice:
     return slice(BASE_DOF + 2 * (leg - 1), BASE_DOF + 2 * leg)
+
+
+def base_balance_nlp(bridge, n_points: int, seed: int = 4) -> tuple[dict, ca.DM, tuple[np.ndarray, ...]]:
+    """A small NLP through the bridge: accelerations a and nearby configurations q whose base rows of τ vanish.
+
+    Shared by tests/test_bridge.py and benchmarks/bridge.py. Returns (nlp, x0, (q_ref, v, f)).
+    """
+    rng = np.random.default_rng(seed)
+    q_ref = rng.uniform(-0.5, 0.5, (9, n_points))
+    v = rng.uniform(-0.5, 0.5, (9, n_points))
+    f = rng.normal(scale=0.3, size=(6, n_points))
+    q, a = ca.MX.sym("q", 9, n_points), ca.MX.sym("a", 9, n_points)
+    tau = bridge.inverse_dynamics(n_points)(q, v, a, f)
+    feet = bridge.foot_positions(n_points)(q)
+    nlp = {
+        "x": ca.vertcat(ca.vec(q), ca.vec(a)),
+        "f": ca.sumsqr(a) + 100.0 * ca.sumsqr(q - q_ref) + 1e3 * ca.sumsqr(tau[3:, :]),
+        "g": ca.vertcat(ca.vec(tau[:3, :]), ca.vec(feet[1, :] - q_ref[1:2, :])),
+    }
+    return nlp, ca.vertcat(ca.vec(q_ref), np.zeros(9 * n_points)), (q_ref, v, f)

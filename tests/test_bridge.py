@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from problems import base_balance_nlp
 from tripod_opt.bridge import PinocchioBridge
 from tripod_opt.model import load_robot
 
@@ -115,12 +116,17 @@ def test_functions_are_cached_per_size(bridge):
     assert bridge.foot_positions(5) is not bridge.foot_velocities(5)
 
 
+def symbolic_call(bridge, name: str, n_points: int):
+    """(input sizes, the bridge Function, MX inputs, its MX output) for one bridge function at n_points."""
+    dims = FUNCTIONS[name]
+    function = getattr(bridge, name)(n_points)
+    symbols = [ca.MX.sym(f"x{i}", n, n_points) for i, n in enumerate(dims)]
+    return dims, function, symbols, function(*symbols)
+
+
 @pytest.mark.parametrize("name", FUNCTIONS)
 def test_every_jacobian_block_equals_central_differences(bridge, name):
-    dims = FUNCTIONS[name]
-    function = getattr(bridge, name)(N_POINTS)
-    symbols = [ca.MX.sym(f"x{i}", n, N_POINTS) for i, n in enumerate(dims)]
-    out = function(*symbols)
+    dims, function, symbols, out = symbolic_call(bridge, name, N_POINTS)
     jac = ca.Function("jacobian_blocks", symbols, [ca.jacobian(out, s) for s in symbols])
     for seed in (2, 3):
         x = random_inputs(dims, N_POINTS, seed)
@@ -150,10 +156,7 @@ def test_contact_term_q_derivative_is_not_zero(bridge):
 @pytest.mark.parametrize("name", FUNCTIONS)
 def test_jacobian_is_block_diagonal_over_points(bridge, name):
     n_points = 5
-    dims = FUNCTIONS[name]
-    function = getattr(bridge, name)(n_points)
-    symbols = [ca.MX.sym(f"x{i}", n, n_points) for i, n in enumerate(dims)]
-    out = function(*symbols)
+    dims, function, symbols, out = symbolic_call(bridge, name, n_points)
     n_out = out.shape[0]
     for s, n in zip(symbols, dims):
         pattern = ca.jacobian(out, s).sparsity()
@@ -166,10 +169,7 @@ def test_jacobian_is_block_diagonal_over_points(bridge, name):
 
 @pytest.mark.parametrize("name", FUNCTIONS)
 def test_hessian_equals_differences_of_the_gradient_of_a_weighted_sum(bridge, name):
-    dims = FUNCTIONS[name]
-    function = getattr(bridge, name)(N_POINTS)
-    symbols = [ca.MX.sym(f"x{i}", n, N_POINTS) for i, n in enumerate(dims)]
-    out = function(*symbols)
+    dims, function, symbols, out = symbolic_call(bridge, name, N_POINTS)
     weights = np.random.default_rng(7).normal(size=out.shape)
     z = ca.vertcat(*[ca.vec(s) for s in symbols])
     weighted = ca.sum1(ca.sum2(weights * out))
@@ -213,21 +213,10 @@ def test_stats_count_calls_and_reset(robot):
 
 def solve_base_balance(bridge: PinocchioBridge, hessian_approximation: str, n_points: int = 4) -> tuple[dict, dict]:
     """Find accelerations a and nearby configurations q whose base rows of τ vanish for given v, f."""
-    rng = np.random.default_rng(4)
-    q_ref = rng.uniform(-0.5, 0.5, (9, n_points))
-    v = rng.uniform(-0.5, 0.5, (9, n_points))
-    f = rng.normal(scale=0.3, size=(6, n_points))
-    q, a = ca.MX.sym("q", 9, n_points), ca.MX.sym("a", 9, n_points)
-    tau = bridge.inverse_dynamics(n_points)(q, v, a, f)
-    feet = bridge.foot_positions(n_points)(q)
-    nlp = {
-        "x": ca.vertcat(ca.vec(q), ca.vec(a)),
-        "f": ca.sumsqr(a) + 100.0 * ca.sumsqr(q - q_ref) + 1e3 * ca.sumsqr(tau[3:, :]),
-        "g": ca.vertcat(ca.vec(tau[:3, :]), ca.vec(feet[1, :] - q_ref[1:2, :])),
-    }
+    nlp, x0, (_, v, f) = base_balance_nlp(bridge, n_points)
     options = {"print_time": False, "ipopt.print_level": 0, "ipopt.hessian_approximation": hessian_approximation}
     solver = ca.nlpsol("s", "ipopt", nlp, options)
-    solution = solver(x0=ca.vertcat(ca.vec(q_ref), np.zeros(9 * n_points)), lbg=0.0, ubg=0.0)
+    solution = solver(x0=x0, lbg=0.0, ubg=0.0)
     q_opt = np.array(solution["x"][: 9 * n_points]).reshape((9, n_points), order="F")
     a_opt = np.array(solution["x"][9 * n_points :]).reshape((9, n_points), order="F")
     residual = np.array(bridge.inverse_dynamics(n_points)(q_opt, v, a_opt, f))[:3]

@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from tripod_opt.gait import Gait
-from tripod_opt.kinematics import fk_core, foot_rates_core, reach_bounds_m
+from tripod_opt.kinematics import fk_core, foot_rates_core, hip_to_foot_core, reach_bounds_m
 from tripod_opt.model import BASE_DOF, GRAVITY_W, Robot
 
 POSITION_SCALE_M = 0.01
@@ -186,10 +186,7 @@ def reach(ps: PointSet) -> list[ConstraintBlock]:
     cols = np.arange(ps.size)
     for i, leg in enumerate(ps.robot.legs):
         pose, q2, q3 = _leg_q(ps, i + 1, cols)
-        foot = fk_core(leg, pose, q2, q3)
-        psi = pose[2] + leg.hip_angle_rad
-        dx = foot[0] - pose[0] - leg.hip_radius_m * ca.cos(psi)
-        dy = foot[1] - pose[1] - leg.hip_radius_m * ca.sin(psi)
+        dx, dy = hip_to_foot_core(leg, pose, fk_core(leg, pose, q2, q3))
         inner, outer = reach_bounds_m(leg)
         eps = ps.reach_epsilon_m
         blocks.append(_block("reach", f"leg {i + 1} hip-to-foot distance²", ps, cols, dx * dx + dy * dy,

@@ -11,6 +11,7 @@ amount), and exit status 1; bad input is exit status 2 with nothing written.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,7 +73,7 @@ def prepare(cfg: Config) -> Prepared:
     return Prepared(robot, gait, base_gait)
 
 
-def _solver_entry(result, bridge_stats: dict | None = None) -> dict:
+def _solver_entry(result) -> dict:
     return {"status": result.status, "iterations": result.iterations, "solve_time_s": result.solve_time_s,
             "bridge_time_s": result.bridge_time_s, "start": result.start}
 
@@ -105,7 +106,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     checks = verify_solution(ocp, result.x, refine=10)
     entry["verification"] = verification_summary(checks)
     log("forward simulation of the optimal torques (RK4, 1 ms): open loop, and restarted every 0.1 s")
-    motion = lambda t: ocp.trajectory(result.x, t)  # noqa: E731
+    motion = functools.partial(ocp.trajectory, result.x)
     open_loop = simulate_gait(prep.robot, prep.gait, motion)
     restarted = simulate_gait(prep.robot, prep.gait, motion, restart_s=0.1)
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),

@@ -31,11 +31,6 @@ def unit(phi: float | np.ndarray) -> np.ndarray:
     return np.array([np.cos(phi), np.sin(phi)])
 
 
-def unit_perp(phi: float | np.ndarray) -> np.ndarray:
-    """d u(φ) / dφ."""
-    return np.array([-np.sin(phi), np.cos(phi)])
-
-
 def hip_position(leg: LegGeometry, pose: np.ndarray) -> np.ndarray:
     """World (x, y) of the hip for trunk pose (x_b, y_b, θ_b), metres."""
     return pose[:2] + leg.hip_radius_m * unit(pose[2] + leg.hip_angle_rad)

@@ -157,7 +157,6 @@ class GaitOcp:
         self.points_per_interval = self.ocp.points_per_interval
         self.bridge = bridge or PinocchioBridge(robot, hessian=self.ocp.hessian == "exact")
         self.free_trunk = self.ocp.trunk.mode == "free"
-        self._warm = baseline_trajectory  # warm-start source (the paper's scheme on this schedule)
         self._build()
 
     # --- building ---------------------------------------------------------------------------
@@ -166,9 +165,9 @@ class GaitOcp:
         return np.linspace(phase.start_s, phase.end_s, self.ocp.nodes_per_phase + 1)
 
     def _warm_motion(self, times: np.ndarray, left: bool) -> Trajectory:
-        """The baseline on this schedule at `times`; `left` takes the phase ending at a switch."""
+        """The baseline (the paper's scheme) on this schedule at `times`; `left` takes the phase ending at a switch."""
         t = np.clip(times - (1e-9 if left else 0.0), 0.0, self.gait.cycle_s)
-        return self._warm(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,
+        return baseline_trajectory(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,
                           t=t)
 
     def _channel_init(self, grid: ChannelGrid, rows: slice, scale: np.ndarray, left_end: bool) -> np.ndarray:

@@ -293,15 +293,21 @@ def fig_phase_torques(path: Path, runs: Runs, swing_leg: int, number: int) -> Pa
 # --- comparisons over the cycle -----------------------------------------------------------------
 
 
-def torques_cycle(path: Path, runs: Runs) -> Path:
-    """τ of all six joints over the whole cycle, gaits overlaid, phase schedule on top."""
-    ordered = _ordered(runs)
+def _cycle_panels(ordered):
+    """A 3 × 2 grid of panels over the whole cycle, each column under a strip showing the phase schedules."""
     fig = new_figure(12.0, 9.0, layout="constrained")
     grid = fig.add_gridspec(4, 2, height_ratios=[0.18 + 0.12 * len(ordered), 1, 1, 1])
     strips = [fig.add_subplot(grid[0, c]) for c in range(2)]
-    axes = [fig.add_subplot(grid[1 + j // 2, j % 2], sharex=strips[j % 2]) for j in range(6)]
+    axes = [fig.add_subplot(grid[1 + n // 2, n % 2], sharex=strips[n % 2]) for n in range(6)]
     for strip in strips:
         _draw_schedule(strip, ordered)
+    return fig, axes
+
+
+def torques_cycle(path: Path, runs: Runs) -> Path:
+    """τ of all six joints over the whole cycle, gaits overlaid, phase schedule on top."""
+    ordered = _ordered(runs)
+    fig, axes = _cycle_panels(ordered)
     for k, (name, _gait, analysis) in enumerate(ordered):
         for j, ax in enumerate(axes):
             ax.plot(analysis.traj.t, analysis.torques.tau[:, j] * MNM_PER_NM, color=_colour(name, k),
@@ -322,12 +328,7 @@ def torques_cycle(path: Path, runs: Runs) -> Path:
 def contact_forces(path: Path, runs: Runs) -> Path:
     """World (x, y) force of the wall on each foot over the cycle (zero while the foot swings)."""
     ordered = _ordered(runs)
-    fig = new_figure(12.0, 9.0, layout="constrained")
-    grid = fig.add_gridspec(4, 2, height_ratios=[0.18 + 0.12 * len(ordered), 1, 1, 1])
-    strips = [fig.add_subplot(grid[0, c]) for c in range(2)]
-    axes = [fig.add_subplot(grid[1 + n // 2, n % 2], sharex=strips[n % 2]) for n in range(6)]
-    for strip in strips:
-        _draw_schedule(strip, ordered)
+    fig, axes = _cycle_panels(ordered)
     for k, (name, _gait, analysis) in enumerate(ordered):
         f = analysis.torques.contact_forces
         for n, ax in enumerate(axes):

@@ -46,7 +46,10 @@ def report_markdown(summary: dict) -> str:
             lines += [f"- {k}: {v:.6g} (weight {g['weights'][k]:g})" for k, v in g["cost_terms"].items()]
         if g.get("verification"):
             lines += ["", f"Fine-grid verification of `{name}` (worst violation per family):", ""]
-            lines += [f"- {k}: {v}" for k, v in g["verification"].items()]
+            for k, v in g["verification"].items():
+                where = "" if v["time_s"] is None else f" (phase {v['phase']}, t = {v['time_s']:.3f} s)"
+                enforced = "" if v["enforced"] else ", not enforced"
+                lines.append(f"- {k}: {v['violation']:.3g} {v['unit']}{where}, {v['points']} points{enforced}")
         if g.get("diagnosis"):
             lines += ["", f"`{name}` is infeasible. Diagnosis:", "", "```", g["diagnosis_text"], "```"]
     if "baseline" in gaits and "optimal" in gaits and "tau_sq_integral_N2m2s" in gaits["optimal"]:
