@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from tripod_opt.config import ConfigError
 from tripod_opt.gait import Gait, Phase
-from tripod_opt.kinematics import check_joint_limits, inverse_kinematics, leg_rates
+from tripod_opt.kinematics import UnreachableError, check_joint_limits, inverse_kinematics, leg_rates
 from tripod_opt.lspb import lspb
 from tripod_opt.model import Robot
 from tripod_opt.trajectory import Trajectory, phase_labels, sample_times
@@ -34,10 +35,18 @@ def stance_ik(robot: Robot, pose: np.ndarray, feet_m: np.ndarray, knee_branch: t
 
 
 def check_footholds(robot: Robot, gait: Gait, knee_branch: tuple[int, ...]) -> None:
-    """Every foothold reachable at the start and end of every phase on the paper's trunk line."""
+    """Every foothold reachable at the start and end of every phase on the paper's trunk line.
+
+    Raises ConfigError naming the `gait.footholds_m` entry of the leg that cannot reach.
+    """
     for phase in gait.phases:
         for t, feet in ((phase.start_s, phase.footholds_start_m), (phase.end_s, phase.footholds_end_m)):
-            stance_ik(robot, gait.paper_trunk(t)[0], feet, knee_branch)
+            try:
+                stance_ik(robot, gait.paper_trunk(t)[0], feet, knee_branch)
+            except UnreachableError as exc:
+                raise ConfigError(f"gait.footholds_m[{exc.leg - 1}]",
+                                  f"{exc}, with the trunk on the paper's line at t = {t:g} s (phase {phase.index})"
+                                  ) from None
 
 
 def _swing_sample(robot: Robot, gait: Gait, phase: Phase, t: float, knee_branch, blend_fraction: float):

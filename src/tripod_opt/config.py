@@ -79,6 +79,8 @@ class ReachConfig:
 class OutputConfig:
     dt_s: float = 0.01  # sampling step of trajectory_<gait>.npz and the figures
     animation: bool = True  # write the GIF of one cycle
+    simulate: bool = True  # forward-simulate the optimal torques (open loop and restarted every 0.1 s)
+    simulation_dt_s: float = 1e-3  # RK4 step of that simulation
 
 
 @dataclass(frozen=True)
@@ -238,6 +240,8 @@ def validate(cfg: Config) -> None:
              f"must be >= 0, got {cfg.stability.zmp_margin_m}")
     _require(cfg.reach.epsilon_m >= 0, "reach.epsilon_m", f"must be >= 0, got {cfg.reach.epsilon_m}")
     _require(cfg.output.dt_s > 0, "output.dt_s", f"must be > 0, got {cfg.output.dt_s}")
+    _require(cfg.output.simulation_dt_s > 0, "output.simulation_dt_s",
+             f"must be > 0, got {cfg.output.simulation_dt_s}")
     _require(cfg.output.dt_s <= min(p.duration_s for p in g.phases if p.swing_leg) / 4, "output.dt_s",
              f"must resolve the shortest swing phase (<= a quarter of it), got {cfg.output.dt_s}")
     o = cfg.ocp

@@ -79,7 +79,8 @@ def _solver_entry(result) -> dict:
 
 
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None):
-    """Solve the OCP; return (summary entry, analysis, simulations) — analysis None if infeasible."""
+    """Solve the OCP; return (summary entry, analysis, simulations); analysis None if infeasible, simulations None
+    if infeasible or switched off."""
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -105,10 +106,13 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     log("verifying on a grid 10x finer than the collocation grid")
     checks = verify_solution(ocp, result.x, refine=10)
     entry["verification"] = verification_summary(checks)
-    log("forward simulation of the optimal torques (RK4, 1 ms): open loop, and restarted every 0.1 s")
+    if not cfg.output.simulate:
+        return entry, analysis, None
+    dt = cfg.output.simulation_dt_s
+    log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     motion = functools.partial(ocp.trajectory, result.x)
-    open_loop = simulate_gait(prep.robot, prep.gait, motion)
-    restarted = simulate_gait(prep.robot, prep.gait, motion, restart_s=0.1)
+    open_loop = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt)
+    restarted = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt, restart_s=0.1)
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
     return entry, analysis, (open_loop, restarted)
@@ -136,8 +140,9 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             summary["gaits"]["optimal"] = entry
             if analysis is not None:
                 runs["optimal"] = (prep.gait, analysis)
-                plot_simulation(out / "forward_simulation_open_loop.png", sims[0])
-                plot_simulation(out / "forward_simulation_restarted.png", sims[1])
+                if sims is not None:
+                    plot_simulation(out / "forward_simulation_open_loop.png", sims[0])
+                    plot_simulation(out / "forward_simulation_restarted.png", sims[1])
             else:
                 status = EXIT_INFEASIBLE
         for name, (_, analysis) in runs.items():

@@ -24,7 +24,11 @@ from tripod_opt.model import LegGeometry, Robot
 
 
 class UnreachableError(ValueError):
-    """A foot target outside a leg's reachable annulus or joint limits."""
+    """A foot target outside a leg's reachable annulus or joint limits; `leg` is the 1-based leg number."""
+
+    def __init__(self, message: str, leg: int = 0):
+        super().__init__(message)
+        self.leg = leg
 
 
 def unit(phi: float | np.ndarray) -> np.ndarray:
@@ -61,7 +65,8 @@ def inverse_kinematics(
     if not inner <= dist <= outer:
         raise UnreachableError(
             f"leg {leg_number}: foothold ({foot_xy[0]:.4f}, {foot_xy[1]:.4f}) m is {dist * 1e3:.2f} mm from the hip,"
-            f" outside the reachable annulus [{inner * 1e3:.2f}, {outer * 1e3:.2f}] mm"
+            f" outside the reachable annulus [{inner * 1e3:.2f}, {outer * 1e3:.2f}] mm",
+            leg=leg_number,
         )
     q2, q3 = ik_core(leg, pose, foot_xy, knee_sign)
     return np.array([np.arctan2(np.sin(q2), np.cos(q2)), q3], dtype=float)
@@ -75,7 +80,8 @@ def check_joint_limits(robot: Robot, leg_index: int, q_leg: np.ndarray) -> None:
         if not low <= value <= high:
             raise UnreachableError(
                 f"leg {leg_index + 1}: {name} angle {np.degrees(value):.1f} deg is outside the joint limits"
-                f" [{np.degrees(low):.1f}, {np.degrees(high):.1f}] deg"
+                f" [{np.degrees(low):.1f}, {np.degrees(high):.1f}] deg",
+                leg=leg_index + 1,
             )
 
 

@@ -95,6 +95,8 @@ class PhaseDeviation:
     max_force_error_N: float  # max over samples and stance feet of |λ_sim − λ_plan|
     max_planned_force_N: float  # max |λ_plan|, for scale
     unstable_rate_1_s: float  # largest real eigenvalue of the linearised dynamics at mid-phase (> 0: unstable)
+    diverged_at_s: float | None = None  # the open-loop state left the model's domain here (KKT singular or
+    # non-finite); the errors above are then over the samples before it
 
 
 @dataclass(frozen=True)
@@ -207,25 +209,34 @@ def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], T
 
     q = plan.q[-1].copy()
     v = plan.v[-1].copy()
-    qs, vs, lams = np.zeros((n + 1, 9)), np.zeros((n + 1, 9)), np.zeros((n + 1, 3, 2))
+    qs, vs, lams = (np.full((n + 1, 9), np.nan), np.full((n + 1, 9), np.nan), np.full((n + 1, 3, 2), np.nan))
+    diverged = None
     for k in range(n):
         qs[k], vs[k] = q, v
         if k and k % every == 0:
             q, v = plan.q[k].copy(), plan.v[k].copy()
-        a1, lams[k] = dyn(q, v, tau_r[k])
-        q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-        a2, _ = dyn(q2, v2, tau_m[k])
-        q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-        a3, _ = dyn(q3, v3, tau_m[k])
-        q4, v4 = q + h * v3, v + h * a3
-        a4, _ = dyn(q4, v4, tau_l[k])
+        try:
+            a1, lams[k] = dyn(q, v, tau_r[k])
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            a2, _ = dyn(q2, v2, tau_m[k])
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            a3, _ = dyn(q3, v3, tau_m[k])
+            q4, v4 = q + h * v3, v + h * a3
+            a4, _ = dyn(q4, v4, tau_l[k])
+        except np.linalg.LinAlgError:  # a diverged open-loop state reached a singular contact configuration
+            diverged = float(starts[k])
+            break
         q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-    qs[n], vs[n] = q, v
-    _, lams[n] = dyn(q, v, tau_l[-1])
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            diverged = float(ends[k])
+            break
+    else:
+        qs[n], vs[n] = q, v
+        _, lams[n] = dyn(q, v, tau_l[-1])
 
     t = np.concatenate([starts, [phase.end_s]])
-    feet = np.stack([dyn.feet(qk) for qk in qs])
+    feet = np.stack([dyn.feet(qk) if np.all(np.isfinite(qk)) else np.full((3, 2), np.nan) for qk in qs])
     drift = np.zeros((n + 1, 3))
     for leg in stance:
         drift[:, leg - 1] = np.linalg.norm(feet[:, leg - 1] - phase.footholds_start_m[leg - 1], axis=1)
@@ -234,7 +245,7 @@ def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], T
     return {
         "t": t, "q": qs, "v": vs, "forces": lams, "tau": planned.tau[out_rows],
         "planned_q": plan.q[out_rows], "planned_forces": planned.contact_forces[out_rows], "drift": drift,
-        "unstable_rate": rate,
+        "unstable_rate": rate, "diverged_at_s": diverged,
     }
 
 
@@ -263,14 +274,15 @@ def _deviation(phase: Phase, run: dict) -> PhaseDeviation:
     return PhaseDeviation(
         phase=phase.index, swing_leg=phase.swing_leg, start_s=phase.start_s, end_s=phase.end_s,
         steps=run["t"].size - 1,
-        max_joint_error_rad=float(joint.max()),
-        final_joint_error_rad=float(joint[-1]),
-        max_trunk_position_error_m=float(np.linalg.norm(q[:, :2] - qp[:, :2], axis=1).max()),
-        max_trunk_yaw_error_rad=float(np.abs(q[:, 2] - qp[:, 2]).max()),
-        max_stance_drift_m=float(run["drift"].max()),
-        max_force_error_N=float(force_err.max()),
+        max_joint_error_rad=float(np.nanmax(joint)),
+        final_joint_error_rad=float(joint[-1]),  # NaN when the run diverged before the end
+        max_trunk_position_error_m=float(np.nanmax(np.linalg.norm(q[:, :2] - qp[:, :2], axis=1))),
+        max_trunk_yaw_error_rad=float(np.nanmax(np.abs(q[:, 2] - qp[:, 2]))),
+        max_stance_drift_m=float(np.nanmax(run["drift"])),
+        max_force_error_N=float(np.nanmax(force_err)),
         max_planned_force_N=float(np.linalg.norm(run["planned_forces"], axis=-1).max()),
         unstable_rate_1_s=run["unstable_rate"],
+        diverged_at_s=run["diverged_at_s"],
     )
 
 

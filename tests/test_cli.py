@@ -1,0 +1,75 @@
+"""The command line: bad input stops before any work with one line naming the field; runs write whole folders."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tripod_opt import cli, experiment
+
+BASELINE = Path(__file__).resolve().parents[1] / "experiments" / "paper_baseline.toml"
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(("text", "field"), [
+    ('[gait]\nstrid_m = 0.03\n', "gait.strid_m"),
+    ('[gait]\nstride_m = "far"\n', "gait.stride_m"),
+    ('[[gait.phases]]\nswing_leg = 1\nduration_s = 0.0\n[[gait.phases]]\nswing_leg = 2\nduration_s = 2.0\n'
+     '[[gait.phases]]\nswing_leg = 3\nduration_s = 2.0\n', "gait.phases[0].duration_s"),
+    ('[gait]\nfootholds_m = [[0.09, 0.05], [-0.25, 0.05], [0.01, -0.11]]\n', "gait.footholds_m[1]"),
+])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, text, field):
+    results = tmp_path / "results"
+    status = cli.main(["run", str(_write(tmp_path, '[experiment]\nname = "bad"\n' + text)),
+                       "--results-dir", str(results), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == experiment.EXIT_BAD_INPUT
+    assert len(err) == 1 and f": {field}: " in err[0], err
+    assert not results.exists() or not any(results.iterdir())
+
+
+def test_check_validates_without_running(tmp_path, capsys):
+    assert cli.main(["check", str(BASELINE)]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+def test_baseline_run_writes_the_contract_whole(tmp_path):
+    cfg_text = BASELINE.read_text().replace("[output]\ndt_s = 0.01", "[output]\ndt_s = 0.01\nanimation = false")
+    path = _write(tmp_path, cfg_text)
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == 0
+    assert sorted(p.name for p in results.iterdir()) == ["paper_baseline"]  # no staging folder left behind
+    out = results / "paper_baseline"
+    summary = json.loads((out / "summary.json").read_text())
+    base = summary["gaits"]["baseline"]
+    for key in ("peak_abs_tau_Nm", "rms_tau_Nm", "tau_sq_integral_N2m2s", "energy_J", "zmp_min_margin_m",
+                "max_stance_slip_m", "solver"):
+        assert key in base
+    assert len(base["peak_abs_tau_Nm"]) == 6 and sorted(base["zmp_min_margin_m"]) == ["0", "1", "2"]
+    assert base["zmp_min_margin_m"]["1"] < 0 < base["zmp_min_margin_m"]["0"]  # the paper's phase-2 ZMP is outside
+    data = np.load(out / "trajectory_baseline.npz")
+    k = data["t"].size
+    assert data["q"].shape == (k, 9) and data["tau"].shape == (k, 6) and data["contact_forces"].shape == (k, 3, 2)
+    assert np.allclose(np.diff(data["t"]), 0.01)
+    assert np.isnan(data["zmp_s"]).sum() == 0  # every sample of the paper's gait is in a swing phase
+    for name in ("fig3_decomposition.png", "zmp.png", "report.md", "run.log"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_a_failing_run_leaves_no_results(tmp_path, monkeypatch):
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr("tripod_opt.plots.write_figures", broken)
+    results = tmp_path / "results"
+    with pytest.raises(RuntimeError, match="disk full"):
+        cli.main(["run", str(BASELINE), "--results-dir", str(results), "--quiet"])
+    assert list(results.iterdir()) == []  # neither the folder nor a half-written staging copy

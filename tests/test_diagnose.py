@@ -1,0 +1,50 @@
+"""Infeasibility diagnosis on an artificially infeasible small problem: right family, phases and amount."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tripod_opt.config import parse_config
+from tripod_opt.diagnose import diagnose
+from tripod_opt.experiment import prepare
+from tripod_opt.kinematics import hip_position, reach_bounds_m
+from tripod_opt.ocp import GaitOcp
+
+EPSILON_M = 0.03  # shrinks leg 3's annulus to 70 mm: its stance foothold, 76–93 mm from the hip, is out of reach
+
+
+@pytest.fixture(scope="module")
+def diagnosed():
+    cfg = parse_config({"reach": {"epsilon_m": EPSILON_M},
+                        "ocp": {"nodes_per_phase": 3, "constraints": {"zmp": False},
+                                "ipopt": {"print_level": 0, "max_iter": 200}}})
+    prep = prepare(cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    result = ocp.solve()
+    return prep, ocp, result, diagnose(ocp, progress=lambda _m: None)
+
+
+def test_the_solve_fails(diagnosed):
+    _, _, result, _ = diagnosed
+    assert not result.success
+
+
+def test_diagnosis_names_reach_in_the_phases_where_leg_3_stands(diagnosed):
+    _, _, _, diagnosis = diagnosed
+    assert {s.family for s in diagnosis.shortfalls} == {"reach"}
+    assert sorted(s.phase for s in diagnosis.shortfalls) == [0, 1, 2]  # stance in 0, 1; lift-off in 2
+    assert all("leg 3" in s.label for s in diagnosis.shortfalls)
+    assert "reach in phase 0" in diagnosis.text()
+
+
+def test_diagnosis_amount_is_the_geometric_excess(diagnosed):
+    """With the trunk on the paper's line, leg 3 is farthest from its foothold at the end of phase 0 (t = 2 s)."""
+    prep, _, _, diagnosis = diagnosed
+    leg = prep.robot.legs[2]
+    phase0 = next(s for s in diagnosis.shortfalls if s.phase == 0)
+    pose = prep.gait.paper_trunk(2.0)[0]
+    d_sq = float(np.sum((prep.gait.footholds_m[2] - hip_position(leg, pose)) ** 2))
+    expected = d_sq - (reach_bounds_m(leg)[1] - EPSILON_M) ** 2
+    assert phase0.time_s == pytest.approx(2.0)
+    assert phase0.max_slack == pytest.approx(expected, rel=1e-6)
