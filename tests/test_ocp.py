@@ -158,3 +158,17 @@ def test_paper_trunk_without_zmp_solves():
     assert result.status == "Solve_Succeeded"
     assert max(result.worst_violation.values()) <= LIMIT_TOL
     assert result.cost_terms["tau_sq"] < ocp.cost_terms(ocp.x0)["tau_sq"]
+
+
+def test_peak_torque_epigraph_bounds_every_point_and_is_tight():
+    """With only the peak-|τ| term, its epigraph variable equals max |τ| over the constraint points."""
+    ocp = build(nodes=3, constraints={"zmp": False}, weights={"tau_sq": 0.0, "peak_tau": 1.0, "acc_reg": 1e-6},
+                ipopt={"max_iter": 300})
+    result = ocp.solve()
+    assert result.status == "Solve_Succeeded"
+    tau = np.array(ca.Function("tau", [ocp.x], [ocp.points.tau])(result.x))
+    peak = result.cost_terms["peak_tau"]
+    assert np.abs(tau).max() <= peak + 1e-9
+    assert np.abs(tau).max() == pytest.approx(peak, rel=1e-5)  # tight at the optimum
+    baseline_peak = np.abs(np.array(ca.Function("tau0", [ocp.x], [ocp.points.tau])(ocp.x0))).max()
+    assert peak < baseline_peak
