@@ -73,3 +73,31 @@ def test_a_failing_run_leaves_no_results(tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="disk full"):
         cli.main(["run", str(BASELINE), "--results-dir", str(results), "--quiet"])
     assert list(results.iterdir()) == []  # neither the folder nor a half-written staging copy
+
+
+def test_infeasible_run_is_diagnosed_on_stderr_and_in_the_summary(tmp_path, capsys):
+    """The paper's trunk path with the ZMP constraint: exit 1, diagnosis text and summary, no optimal trajectory."""
+    path = _write(tmp_path, """
+[experiment]
+name = "swing_zmp"
+gaits = ["baseline", "optimal"]
+[output]
+animation = false
+[ocp]
+nodes_per_phase = 3
+[ocp.ipopt]
+print_level = 0
+max_iter = 200
+""")
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == experiment.EXIT_INFEASIBLE
+    err = capsys.readouterr().err
+    assert "zmp in phase 1 (swing leg 2)" in err and "ZMP margin short by" in err
+    out = results / "swing_zmp"
+    optimal = json.loads((out / "summary.json").read_text())["gaits"]["optimal"]
+    assert [s["family"] for s in optimal["diagnosis"]["shortfalls"]] == ["zmp"]
+    assert optimal["diagnosis"]["shortfalls"][0]["phase"] == 1
+    # consistent with the baseline's deficit (−27.9 mm): the elastic slack is uniform in the rows' scaled
+    # units (N·m per |d|·weight), not in metres, so it lands near, not on, that figure (28–30 mm for N = 3–10)
+    assert 0.0279 * 0.8 < optimal["diagnosis"]["shortfalls"][0]["zmp_shortfall_m"] < 0.0279 * 1.2
+    assert not (out / "trajectory_optimal.npz").exists() and (out / "trajectory_baseline.npz").exists()

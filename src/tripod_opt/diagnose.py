@@ -9,20 +9,20 @@ stays zero wherever the original problem is feasible. The (family, phase)
 pairs left with slack are the diagnosis. The dynamics rows stay exact (they
 are physics, not a requirement that could be given up); their amount is the worst physical
 violation of the elastic motion in that phase.
-For the ZMP family the shortfall is also given in metres — the required
-margin minus the margin the elastic motion achieves — so it can be read
-against the baseline's ZMP figure.
+For the ZMP family the shortfall is also given in metres: the required margin
+minus the smallest margin of the elastic motion at the constraint points. It
+can be read against the baseline's ZMP figure.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import casadi as ca
 import numpy as np
 
-from tripod_opt.metrics import analyse_gait, zmp_min_margin_by_phase
 from tripod_opt.ocp import GaitOcp
-from tripod_opt.trajectory import sample_times
+from tripod_opt.stability import zmp_on_support_line
 
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
 
@@ -36,7 +36,7 @@ class Shortfall:
     max_slack: float  # physical units of the family's rows
     time_s: float  # when the largest slack occurs
     label: str
-    zmp_shortfall_m: float | None = None  # ZMP only: required margin − achieved margin
+    zmp_shortfall_m: float | None = None  # ZMP only: required margin − smallest margin at the constraint points
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,23 @@ class Diagnosis:
         return "\n".join(lines)
 
 
+def _point_zmp_margins(ocp: GaitOcp, x: np.ndarray) -> dict[int, float]:
+    """Smallest ZMP margin (m) at the constraint points of each swing phase: what the ZMP slack relaxes.
+
+    Measured at the points, not on a finer grid: between the points an elastic motion may be anything
+    (DESIGN.md: a swing leg whipped round can satisfy the points while the ZMP leaves the line in between).
+    """
+    forces = np.array(ca.Function("point_forces", [ocp.x], [ocp.points.forces])(x))
+    out = {}
+    for phase in ocp.gait.swing_phases:
+        cols = np.flatnonzero(ocp.point_phase == phase.index)
+        ia, ib = [leg - 1 for leg in phase.stance_legs]
+        zmp = zmp_on_support_line(phase.footholds_start_m[ia], phase.footholds_start_m[ib],
+                                  forces[2 * ia : 2 * ia + 2, cols].T, forces[2 * ib : 2 * ib + 2, cols].T)
+        out[phase.index] = float(np.min(zmp.margin_m))
+    return out
+
+
 def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
     """Re-solve `ocp`'s problem elastically and report the rows that need slack, by family and phase."""
     progress("diagnosing: solving the elastic problem (every constraint family relaxed with a penalised slack)")
@@ -83,12 +100,11 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
             if old is None or entry.max_slack > old.max_slack:
                 found[key] = entry
     if any(f == "zmp" for f, _ in found):
-        traj = elastic.trajectory(result.x, sample_times(ocp.gait, ocp.cfg.output.dt_s))
-        margins = zmp_min_margin_by_phase(ocp.gait, analyse_gait(ocp.robot, "elastic", traj))
+        margins = _point_zmp_margins(elastic, result.x)
         required = ocp.cfg.stability.zmp_margin_m
         for (family, phase), entry in list(found.items()):
             if family == "zmp":
                 found[(family, phase)] = Shortfall(**{**asdict(entry),
-                                                      "zmp_shortfall_m": required - margins[str(phase)]})
+                                                      "zmp_shortfall_m": required - margins[phase]})
     ordered = tuple(sorted(found.values(), key=lambda s: (s.phase, s.family)))
     return Diagnosis(status=result.status, shortfalls=ordered)

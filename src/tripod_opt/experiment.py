@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,11 @@ class Log:
         self.lines.append(line)
         if self.echo is not None:
             self.echo(line)
+
+    def error(self, message: str) -> None:
+        """A result the user must see (an infeasibility diagnosis): logged, and on stderr even when quiet."""
+        self.lines.append(message)
+        print(message, file=sys.stderr)
 
 
 @dataclass(frozen=True)
@@ -97,7 +103,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     if not result.success:
         diagnosis = diagnose(ocp, progress=log)
         text = diagnosis.text()
-        log(text)
+        log.error(text)
         entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
         return entry, None, text
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
