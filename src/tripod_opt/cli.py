@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -31,6 +32,8 @@ def main(argv: list[str] | None = None) -> int:
             prepare(cfg)
             print(f"{args.config}: ok")
             return 0
+        if args.quiet:  # IPOPT's iteration log too, unless the config asks for it explicitly
+            cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt={"print_level": 0, **cfg.ocp.ipopt}))
         log = Log(echo=None if args.quiet else print)
         return run_experiment(cfg, args.results_dir, log)
     except (ConfigError, UnreachableError, FileNotFoundError) as exc:

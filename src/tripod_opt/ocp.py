@@ -377,8 +377,9 @@ class GaitOcp:
         return opts
 
     def solve(self) -> OcpResult:
+        options = self.ipopt_options()
         solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "f": self.f, "g": self.g},
-                           {"ipopt": self.ipopt_options(), "error_on_fail": False})
+                           {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0})
         self.bridge.stats.reset()
         start = time.perf_counter()
         sol = solver(x0=self.x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
