@@ -167,9 +167,10 @@ def test_foot_rates_match_finite_differences(pose, pose_d, pose_dd, q_leg, q_d, 
     def foot(t):
         return foot_position(geometry, pose + pose_d * t + 0.5 * pose_dd * t**2, q_leg + q_d * t + 0.5 * q_dd * t**2)
 
+    # fourth-order central differences: the second-order ones miss by h² x‴/6 ≈ 2e-8 m/s at the fastest rates drawn
     h = 1e-4
-    vel_fd = (foot(h) - foot(-h)) / (2 * h)
-    acc_fd = (foot(h) - 2 * foot(0.0) + foot(-h)) / h**2
+    vel_fd = (8 * (foot(h) - foot(-h)) - (foot(2 * h) - foot(-2 * h))) / (12 * h)
+    acc_fd = (16 * (foot(h) + foot(-h)) - (foot(2 * h) + foot(-2 * h)) - 30 * foot(0.0)) / (12 * h**2)
     vel, acc = foot_rates(geometry, pose, pose_d, pose_dd, q_leg, q_d, q_dd)
     np.testing.assert_allclose(vel, vel_fd, atol=1e-8)
     np.testing.assert_allclose(acc, acc_fd, atol=2e-5)
