@@ -13,20 +13,16 @@ quantity, and IPOPT on a small NLP with the exact Hessian and with L-BFGS.
 from __future__ import annotations
 
 import itertools
-import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.bridge import PinocchioBridge
-from tripod_opt.model import load_robot
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from problems import base_balance_nlp  # noqa: E402  (the NLP the bridge tests solve)
+from tripod_opt.model.robot import load_robot
+from tripod_opt.ocp.bridge import PinocchioBridge
+from tripod_opt.testing import base_balance_nlp
 
 SIZES = (1, 30, 180)
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -35,9 +35,9 @@ import casadi as ca
 import numpy as np
 
 from tripod_opt.config import Config, load_config, parse_config, replace_section
-from tripod_opt.gait import build_gait
-from tripod_opt.model import Robot, load_robot
-from tripod_opt.ocp import GaitOcp, OcpResult
+from tripod_opt.model.robot import Robot, load_robot
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp.problem import GaitOcp, OcpResult
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENT = ROOT / "experiments" / "optimal_gait.toml"
@@ -150,8 +150,8 @@ def breakdown(ocp: GaitOcp) -> tuple[float, dict, dict, int]:
 
 def print_breakdown(ocp: GaitOcp) -> None:
     elapsed, stats, bridge, iterations = breakdown(ocp)
-    n_points, n_x, n_g = ocp.t.size, int(ocp.x.numel()), int(ocp.g.numel())
-    print(f"\nWhere the time goes: bridge solve, N = {ocp.ocp.nodes_per_phase} "
+    n_points, n_x, n_g = ocp.grid.size, int(ocp.x.numel()), int(ocp.g.numel())
+    print(f"\nWhere the time goes: bridge solve, N = {ocp.transcription.nodes_per_phase} "
           f"({n_points} constraint points, {n_x} variables, {n_g} constraints), re-solved: "
           f"{elapsed:.2f} s, {iterations} iterations, {elapsed / max(iterations, 1) * 1e3:.0f} ms/iteration")
     print(f"{'CasADi function':<16}{'calls':>7}{'t_wall s':>10}{'ms/call':>9}{'share':>7}")

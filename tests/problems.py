@@ -14,24 +14,19 @@ import json
 import casadi as ca
 import numpy as np
 
+from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.config import parse_config
-from tripod_opt.dynamics import analyse_torques
-from tripod_opt.gait import build_gait
-from tripod_opt.kinematics import ik_core, rates_core
-from tripod_opt.model import BASE_DOF, load_robot
-from tripod_opt.ocp import GaitOcp
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.model.kinematics import ik_core, rates_core
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.motion.trajectory import Trajectory
+from tripod_opt.ocp.channels import ChannelId
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.testing import transfer_schedule  # noqa: F401  (the tests take it from here)
 
 ROBOT = load_robot()
+TRUNK = ChannelId()
 QUIET = {"print_level": 0}
-
-
-def transfer_schedule(transfer_s: float = 0.3, swing_s: float = 1.7) -> list[dict]:
-    """A transfer phase before each swing (legs 1, 2, 3): the headline gait's schedule."""
-    phases = []
-    for leg in (1, 2, 3):
-        phases += [{"swing_leg": 0, "duration_s": transfer_s}, {"swing_leg": leg, "duration_s": swing_s}]
-    return phases
 
 
 def config(nodes: int = 3, trunk: str = "paper", constraints: dict | None = None, margin: float = 0.0,
@@ -66,9 +61,9 @@ def _indices(ocp: GaitOcp, expr: ca.MX, unit: float = 1.0) -> np.ndarray:
     return np.rint(values).astype(int) - 1
 
 
-def channel_indices(ocp: GaitOcp, name: str) -> np.ndarray:
+def channel_indices(ocp: GaitOcp, cid: ChannelId) -> np.ndarray:
     """(nz, n_cols) indices of the scaled channel matrix in x."""
-    return _indices(ocp, ocp.channels[name].sym)
+    return _indices(ocp, ocp.channels[cid].sym)
 
 
 def force_indices(ocp: GaitOcp) -> np.ndarray:
@@ -76,10 +71,10 @@ def force_indices(ocp: GaitOcp) -> np.ndarray:
     return _indices(ocp, ocp.points.forces, ROBOT.weight_N)
 
 
-def set_channel(ocp: GaitOcp, x: np.ndarray, name: str, phys: np.ndarray) -> np.ndarray:
+def set_channel(ocp: GaitOcp, x: np.ndarray, cid: ChannelId, phys: np.ndarray) -> np.ndarray:
     x = x.copy()
-    ch = ocp.channels[name]
-    x[channel_indices(ocp, name)] = phys / ch.scale[:, None]
+    ch = ocp.channels[cid]
+    x[channel_indices(ocp, cid)] = phys / ch.scale[:, None]
     return x
 
 
@@ -106,11 +101,11 @@ def point_trajectory(ocp: GaitOcp, x: np.ndarray) -> Trajectory:
     `trajectory` labels a switch time with the next phase, so those points are
     taken 1e-12 s early (an error of order 1e-12 · rate).
     """
-    t = ocp.t.copy()
-    last = np.r_[ocp.point_phase[1:] != ocp.point_phase[:-1], False]
+    t = ocp.grid.t.copy()
+    last = np.r_[ocp.grid.phase[1:] != ocp.grid.phase[:-1], False]
     t[last] -= 1e-12
     traj = ocp.trajectory(x, t)
-    np.testing.assert_array_equal(traj.phase, ocp.point_phase)
+    np.testing.assert_array_equal(traj.phase, ocp.grid.phase)
     return traj
 
 
@@ -122,8 +117,8 @@ def resolved_forces(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
 def trunk_at(ocp: GaitOcp, x: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not ocp.free_trunk:
         return ocp.gait.paper_trunk(t)
-    grid = ocp.channels["trunk"].grid
-    values = ocp.channel_values(x)["trunk"]
+    grid = ocp.channels[TRUNK].grid
+    values = ocp.channel_values(x)[TRUNK]
     cq, cv, ca_ = grid.coefficients(np.array([t]))
     return (values @ cq)[:, 0], (values @ cv)[:, 0], (values @ ca_)[:, 0]
 
@@ -138,8 +133,8 @@ def cubic_swing_x(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
     """
     branch = ocp.cfg.robot.knee_branch
     for phase in ocp.gait.swing_phases:
-        name = f"swing{phase.index}"
-        grid = ocp.channels[name].grid
+        cid = ChannelId(phase.index)
+        grid = ocp.channels[cid].grid
         i = phase.swing_leg - 1
         leg = ROBOT.legs[i]
         ends = []
@@ -159,16 +154,8 @@ def cubic_swing_x(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
             return (a0 + b0 * s + c2 * s**2 + c3 * s**3, b0 + 2 * c2 * s + 3 * c3 * s**2, 2 * c2 + 6 * c3 * s)
 
         nodes, inner = grid.knot_times()
-        X = np.zeros((2, grid.n_cols))
-        q, v, a = motion(nodes)
-        n = grid.n_intervals
-        X[:, [grid.col_q(k) for k in range(n + 1)]] = q
-        X[:, [grid.col_v(k) for k in range(n + 1)]] = v
-        X[:, [grid.col_a(k) for k in range(n + 1)]] = a
-        if inner.size:
-            cols = [grid.col_interior(k, j) for k in range(n) for j in range(grid.scheme.n_interior)]
-            X[:, cols] = motion(inner)[2]
-        x = set_channel(ocp, x, name, X)
+        X = grid.from_knots(*motion(nodes), motion(inner)[2])
+        x = set_channel(ocp, x, cid, X)
     return set_forces(ocp, x, resolved_forces(ocp, x))
 
 
@@ -182,25 +169,12 @@ def excess(block, values: np.ndarray) -> np.ndarray:
     return np.maximum(block.lower - values, values - block.upper)
 
 
-def swing_joint_slice(leg: int) -> slice:
-    return slice(BASE_DOF + 2 * (leg - 1), BASE_DOF + 2 * leg)
+def family_named(ocp: GaitOcp, name: str):
+    """The constraint-family object of that name the OCP was built with."""
+    return next(f for f in ocp.families if f.name == name)
 
 
-def base_balance_nlp(bridge, n_points: int, seed: int = 4) -> tuple[dict, ca.DM, tuple[np.ndarray, ...]]:
-    """A small NLP through the bridge: accelerations a and nearby configurations q whose base rows of τ vanish.
-
-    Shared by tests/test_bridge.py and benchmarks/bridge.py. Returns (nlp, x0, (q_ref, v, f)).
-    """
-    rng = np.random.default_rng(seed)
-    q_ref = rng.uniform(-0.5, 0.5, (9, n_points))
-    v = rng.uniform(-0.5, 0.5, (9, n_points))
-    f = rng.normal(scale=0.3, size=(6, n_points))
-    q, a = ca.MX.sym("q", 9, n_points), ca.MX.sym("a", 9, n_points)
-    tau = bridge.inverse_dynamics(n_points)(q, v, a, f)
-    feet = bridge.foot_positions(n_points)(q)
-    nlp = {
-        "x": ca.vertcat(ca.vec(q), ca.vec(a)),
-        "f": ca.sumsqr(a) + 100.0 * ca.sumsqr(q - q_ref) + 1e3 * ca.sumsqr(tau[3:, :]),
-        "g": ca.vertcat(ca.vec(tau[:3, :]), ca.vec(feet[1, :] - q_ref[1:2, :])),
-    }
-    return nlp, ca.vertcat(ca.vec(q_ref), np.zeros(9 * n_points)), (q_ref, v, f)
+def zmp_row_margin_m(ocp: GaitOcp) -> float:
+    """The margin the ZMP rows impose at the constraint points: configured margin plus the point buffer."""
+    zmp = family_named(ocp, "zmp")
+    return zmp.margin_m + zmp.buffer_m

@@ -6,12 +6,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tripod_opt.baseline import baseline_trajectory, check_footholds, stance_ik
-from tripod_opt.config import ConfigError, GaitConfig, PhaseConfig
-from tripod_opt.dynamics import foot_positions
-from tripod_opt.gait import build_gait
-from tripod_opt.kinematics import UnreachableError, inverse_kinematics
-from tripod_opt.model import load_robot
+from tripod_opt.analysis.dynamics import foot_positions
+from tripod_opt.config import GaitConfig, PhaseConfig
+from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.baseline import baseline_trajectory, check_footholds, stance_ik
+from tripod_opt.motion.gait import build_gait
 
 ROBOT = load_robot()
 BRANCH = (-1, 1, 1)
@@ -160,6 +160,6 @@ def test_stance_ik_matches_pinocchio_and_rejects_unreachable():
     with pytest.raises(UnreachableError, match="^leg 2:"):
         stance_ik(ROBOT, pose, bad, BRANCH)
     far = build_gait(GaitConfig(stride_m=0.2, phases=(PhaseConfig(1, 2.0), PhaseConfig(2, 2.0), PhaseConfig(3, 2.0))))
-    with pytest.raises(ConfigError, match="leg 1: foothold") as err:
+    with pytest.raises(UnreachableError, match="leg 1: foothold.*phase 0") as err:
         check_footholds(ROBOT, far, BRANCH)
-    assert err.value.field == "gait.footholds_m[0]"  # the config entry of the leg that cannot reach
+    assert err.value.leg == 1  # `experiment.prepare` names the config entry of this leg

@@ -7,17 +7,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from problems import base_balance_nlp
-from tripod_opt.bridge import PinocchioBridge
-from tripod_opt.model import load_robot
+from tripod_opt.model.robot import load_robot
+from tripod_opt.ocp.bridge import PinocchioBridge
+from tripod_opt.testing import base_balance_nlp
 
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 N_POINTS = 3
 FUNCTIONS = {  # name: per-point input sizes
     "inverse_dynamics": (9, 9, 9, 6),
-    "foot_positions": (9,),
-    "foot_velocities": (9, 9),
-    "center_of_mass": (9,),
 }
 
 
@@ -48,16 +45,10 @@ def reference(robot, name: str, x: list[np.ndarray]) -> np.ndarray:
         pin.computeJointJacobians(model, data, q)
         pin.framesForwardKinematics(model, data, q)
         jac = [pin.getFrameJacobian(model, data, fid, WORLD_ALIGNED)[:2] for fid in robot.foot_frame_ids]
-        if name == "inverse_dynamics":
-            v, a, f = (xi[:, j] for xi in x[1:])
-            tau = pin.rnea(model, data, q, v, a).copy()
-            columns.append(tau - sum(jac[i].T @ f[2 * i : 2 * i + 2] for i in range(3)))
-        elif name == "foot_positions":
-            columns.append(np.concatenate([data.oMf[fid].translation[:2] for fid in robot.foot_frame_ids]))
-        elif name == "foot_velocities":
-            columns.append(np.concatenate([jac_i @ x[1][:, j] for jac_i in jac]))
-        else:
-            columns.append(pin.centerOfMass(model, data, q)[:2].copy())
+        assert name == "inverse_dynamics"
+        v, a, f = (xi[:, j] for xi in x[1:])
+        tau = pin.rnea(model, data, q, v, a).copy()
+        columns.append(tau - sum(jac[i].T @ f[2 * i : 2 * i + 2] for i in range(3)))
     return np.stack(columns, axis=1)
 
 
@@ -113,7 +104,6 @@ def test_values_equal_direct_pinocchio_calls(robot, bridge, name):
 def test_functions_are_cached_per_size(bridge):
     assert bridge.inverse_dynamics(5) is bridge.inverse_dynamics(5)
     assert bridge.inverse_dynamics(5) is not bridge.inverse_dynamics(6)
-    assert bridge.foot_positions(5) is not bridge.foot_velocities(5)
 
 
 def symbolic_call(bridge, name: str, n_points: int):
@@ -187,7 +177,7 @@ def test_without_hessian_the_jacobian_has_no_derivative(robot):
     bridge = PinocchioBridge(robot, hessian=False)
     q = ca.MX.sym("q", 9)
     with pytest.raises(RuntimeError):
-        ca.hessian(ca.sumsqr(bridge.foot_positions(1)(q)), q)
+        ca.hessian(ca.sumsqr(bridge.inverse_dynamics(1)(q, np.ones(9), np.ones(9), np.ones(6))), q)
 
 
 def test_structurally_zero_inputs_are_accepted(robot, bridge):
@@ -200,10 +190,11 @@ def test_structurally_zero_inputs_are_accepted(robot, bridge):
 
 def test_stats_count_calls_and_reset(robot):
     bridge = PinocchioBridge(robot)
-    function = bridge.center_of_mass(4)
+    function = bridge.inverse_dynamics(4)
     q = ca.MX.sym("q", 9, 4)
-    function(np.zeros((9, 4)))
-    ca.Function("j", [q], [ca.jacobian(function(q), q)])(np.zeros((9, 4)))
+    rest = [np.zeros((9, 4)), np.zeros((9, 4)), np.zeros((6, 4))]
+    function(np.zeros((9, 4)), *rest)
+    ca.Function("j", [q], [ca.jacobian(function(q, *rest), q)])(np.zeros((9, 4)))
     assert bridge.stats.value.calls == 1 and bridge.stats.value.points == 4
     assert bridge.stats.jacobian.calls == 1 and bridge.stats.jacobian.seconds > 0.0
     assert bridge.stats.hessian.calls == 0

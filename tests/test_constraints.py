@@ -20,25 +20,29 @@ import pytest
 
 from problems import (
     ROBOT,
+    TRUNK,
     block_values,
     build,
     channel_indices,
     cubic_swing_x,
     excess,
+    family_named,
     point_forces,
     point_trajectory,
     set_forces,
-    swing_joint_slice,
+    zmp_row_margin_m,
 )
-from tripod_opt.baseline import baseline_trajectory
-from tripod_opt.constraints import FAMILIES
-from tripod_opt.dynamics import analyse_torques
-from tripod_opt.metrics import analyse_gait, zmp_min_margin_by_phase
-from tripod_opt.model import BASE_DOF
-from tripod_opt.stability import zmp_on_support_line
+from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.analysis.metrics import analyse_gait, zmp_min_margin_by_phase
+from tripod_opt.analysis.stability import zmp_on_support_line
+from tripod_opt.model.robot import BASE_DOF, joint_rows
+from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.ocp.channels import ChannelId
+from tripod_opt.ocp.constraints import CATALOGUE
 
 STRIDE_SPEED = 0.03 / 6.0  # Δy / T: the baseline swing foot's velocity at lift-off
 TOL = 1e-9
+FAMILY_NAMES = {cls.name for cls in CATALOGUE}
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +63,7 @@ def _block(ocp, x, family, label_part):
 
 def test_blocks_are_well_formed(paper):
     fixed_trunk = {"periodic", "trunk_bounds"}
-    assert {b.family for b in paper.blocks} == set(FAMILIES) - {"stance"} - fixed_trunk
+    assert {b.family for b in paper.blocks} == FAMILY_NAMES - {"stance"} - fixed_trunk
     for b in paper.blocks:
         for arr in (b.lower, b.upper, b.phase, b.time_s, b.scale):
             assert arr.shape == (b.size,), (b.family, b.label)
@@ -77,7 +81,7 @@ def test_dynamics_satisfied_by_balanced_forces_and_violated_by_a_force_error(pap
     traj = point_trajectory(paper, xc)
     np.testing.assert_allclose(analyse_torques(ROBOT, traj, point_forces(paper, xc)).base_residual, 0.0,
                                atol=1e-12)
-    m = int(np.flatnonzero(paper.point_phase == 1)[5])  # a point in the swing of leg 2: feet 1 and 3 on the wall
+    m = int(np.flatnonzero(paper.grid.phase == 1)[5])  # a point in the swing of leg 2: feet 1 and 3 on the wall
     forces = point_forces(paper, xc)
     delta = 0.02  # N, 2 % of the weight
     forces[m, 0, 0] += delta
@@ -85,7 +89,7 @@ def test_dynamics_satisfied_by_balanced_forces_and_violated_by_a_force_error(pap
     assert paper.violations(x)["dynamics"] == pytest.approx(delta, rel=1e-9)
     (block, values), = block_values(paper, x, "dynamics")
     worst = int(np.argmax(excess(block, values)))
-    assert block.phase[worst] == 1 and block.time_s[worst] == pytest.approx(paper.t[m])
+    assert block.phase[worst] == 1 and block.time_s[worst] == pytest.approx(paper.grid.t[m])
     assert values[worst] == pytest.approx(-delta, rel=1e-9)  # base force x: rnea − Jᵀλ
 
 
@@ -114,7 +118,7 @@ def test_swing_lift_off_of_the_warm_start(paper):
     feet = analyse_torques(ROBOT, point_trajectory(paper, paper.x0)).foot_positions_m
     for phase in paper.gait.swing_phases:
         leg = phase.swing_leg
-        m = int(np.flatnonzero(paper.point_phase == phase.index)[0])
+        m = int(np.flatnonzero(paper.grid.phase == phase.index)[0])
         np.testing.assert_allclose(feet[m, leg - 1], phase.footholds_start_m[leg - 1], atol=1e-12)
         _, pos = _block(paper, paper.x0, "swing", f"leg {leg} foot at lift-off")
         np.testing.assert_allclose(pos, 0.0, atol=1e-12)
@@ -129,20 +133,20 @@ def test_swing_satisfied_by_the_cubic(paper, xc):
     feet = analyse_torques(ROBOT, traj).foot_positions_m
     for phase in paper.gait.swing_phases:
         i = phase.swing_leg - 1
-        cols = np.flatnonzero(paper.point_phase == phase.index)
+        cols = np.flatnonzero(paper.grid.phase == phase.index)
         np.testing.assert_allclose(feet[cols[0], i], phase.footholds_start_m[i], atol=1e-12)
         np.testing.assert_allclose(feet[cols[-1], i], phase.footholds_end_m[i], atol=1e-11)
 
 
 def test_swing_violated_by_a_rotated_leg(paper, xc):
     """Every hip node of the swing of leg 1 + 0.05 rad: the feet miss by what Pinocchio FK says."""
-    idx = channel_indices(paper, "swing0")
+    idx = channel_indices(paper, ChannelId(0))
     x = xc.copy()
-    grid = paper.channels["swing0"].grid
+    grid = paper.channels[ChannelId(0)].grid
     x[idx[0, [grid.col_q(k) for k in range(grid.n_intervals + 1)]]] += 0.05  # scale of joints: 1 rad
     feet = analyse_torques(ROBOT, point_trajectory(paper, x)).foot_positions_m
     phase = paper.gait.phases[0]
-    cols = np.flatnonzero(paper.point_phase == 0)
+    cols = np.flatnonzero(paper.grid.phase == 0)
     for m, target, when in ((cols[0], phase.footholds_start_m[0], "lift-off"),
                             (cols[-1], phase.footholds_end_m[0], "touch-down")):
         expected = feet[m, 0] - target
@@ -164,12 +168,12 @@ def _zmp_margins_m(ocp, x):
     for block, values in block_values(ocp, x, "zmp"):
         rows = values.reshape(-1, 3)  # per point: lower end, upper end, normal load
         phase = ocp.gait.phases[int(block.phase[0])]
-        cols = np.flatnonzero(ocp.point_phase == phase.index)
+        cols = np.flatnonzero(ocp.grid.phase == phase.index)
         assert np.all(block.phase == phase.index) and rows.shape[0] == cols.size
         ia, ib = (leg - 1 for leg in phase.stance_legs)
         pa, pb = phase.footholds_start_m[ia], phase.footholds_start_m[ib]
         length = np.linalg.norm(pb - pa)
-        from_rows = np.minimum(rows[:, 0], rows[:, 1]) / rows[:, 2] * length + ocp.points.zmp_margin_m
+        from_rows = np.minimum(rows[:, 0], rows[:, 1]) / rows[:, 2] * length + zmp_row_margin_m(ocp)
         ref = zmp_on_support_line(pa, pb, forces[cols, ia], forces[cols, ib]).margin_m
         out[phase.index] = (cols, from_rows, ref, rows[:, 2])
     return out
@@ -188,14 +192,14 @@ def test_zmp_violated_in_the_swing_of_leg_2_only(paper, xc, which):
             assert worst <= 0.0
     margins = _zmp_margins_m(paper, x)
     for phase, (_, from_rows, ref, normal) in margins.items():
-        np.testing.assert_allclose(from_rows, ref, rtol=1e-9, atol=1e-12)  # the rows are the DESIGN.md ZMP
+        np.testing.assert_allclose(from_rows, ref, rtol=1e-9, atol=1e-12)  # the rows are the ZMP of docs/model.md
         assert np.all(normal > 0)
         assert (ref.min() < 0) == (phase == 1)
     # the family's worst violation, in N·m, is the margin in metres times σ(d × F) / |d|
     cols, _, ref, normal = margins[1]
     phase = paper.gait.phases[1]
     length = np.linalg.norm(np.subtract(*phase.footholds_start_m[[2, 0]]))
-    required = paper.points.zmp_margin_m  # the configured margin (0 here) plus the OCP's point buffer
+    required = zmp_row_margin_m(paper)  # the configured margin (0 here) plus the OCP's point buffer
     assert paper.violations(x)["zmp"] == pytest.approx(np.max((required - ref) * normal / length), rel=1e-9)
 
 
@@ -221,8 +225,8 @@ def test_zmp_margin_shifts_the_rows_by_the_margin(paper):
     worst_a, worst_b = paper.violations(paper.x0)["zmp"], with_margin.violations(with_margin.x0)["zmp"]
     cols, _, ref, normal = b[1]
     length = np.linalg.norm(np.subtract(*paper.gait.phases[1].footholds_start_m[[2, 0]]))
-    assert with_margin.points.zmp_margin_m - paper.points.zmp_margin_m == pytest.approx(0.005, abs=1e-15)
-    assert worst_b == pytest.approx(np.max((with_margin.points.zmp_margin_m - ref) * normal / length), rel=1e-9)
+    assert zmp_row_margin_m(with_margin) - zmp_row_margin_m(paper) == pytest.approx(0.005, abs=1e-15)
+    assert worst_b == pytest.approx(np.max((zmp_row_margin_m(with_margin) - ref) * normal / length), rel=1e-9)
     assert worst_b > worst_a
 
 
@@ -239,9 +243,9 @@ def test_reach_satisfied_and_violated_by_a_straight_knee(paper, xc):
         feet = analyse_torques(ROBOT, traj).foot_positions_m[:, int(block.label.split()[1]) - 1]
         np.testing.assert_allclose(values, ((feet - hips) ** 2).sum(axis=1), rtol=1e-12)
     # straighten the knee of leg 1 at the interior node k = 1 of its swing: |foot − hip| = L1 + L2
-    grid = paper.channels["swing0"].grid
+    grid = paper.channels[ChannelId(0)].grid
     x = xc.copy()
-    x[channel_indices(paper, "swing0")[1, grid.col_q(1)]] = 0.0
+    x[channel_indices(paper, ChannelId(0))[1, grid.col_q(1)]] = 0.0
     leg = ROBOT.legs[0]
     outer, eps = leg.thigh_m + leg.shank_m, paper.cfg.reach.epsilon_m
     assert paper.violations(x)["reach"] == pytest.approx(outer**2 - (outer - eps) ** 2, rel=1e-9)
@@ -257,8 +261,7 @@ def _expected_joint_violation(ocp, x, values_name, lower, upper):
     traj = point_trajectory(ocp, x)
     values = getattr(traj, values_name)[:, BASE_DOF:]
     worst = np.maximum(lower - values, values - upper)
-    for j in range(6):  # swing-leg node values are bounded as variables, not as rows
-        worst[ocp.points.on_swing_node & (ocp.points.swing_leg == j // 2 + 1), j] = -np.inf
+    worst[ocp.node_variable_mask()[:, BASE_DOF:]] = -np.inf  # node values are bounded as variables, not as rows
     return max(float(worst.max()), 0.0)
 
 
@@ -267,22 +270,22 @@ def _expected_joint_violation(ocp, x, values_name, lower, upper):
     ("velocity_limits", "v", "col_v", 30.0),  # rad/s
 ])
 def test_joint_rows_against_urdf_limits(paper, xc, family, name, col, shift):
-    buffer = paper.points.limit_buffer_rad if name == "q" else 0.0  # joint rows are tightened by the buffer
+    buffer = family_named(paper, "joint_limits").buffer_rad if name == "q" else 0.0  # rows tightened by the buffer
     lower, upper = (ROBOT.q_lower + buffer, ROBOT.q_upper - buffer) if name == "q" else (-ROBOT.v_max, ROBOT.v_max)
     assert paper.violations(xc)[family] == 0.0
     assert _expected_joint_violation(paper, xc, name, lower, upper) == 0.0
-    grid = paper.channels["swing0"].grid
+    grid = paper.channels[ChannelId(0)].grid
     x = xc.copy()
-    x[channel_indices(paper, "swing0")[0, getattr(grid, col)(1)]] += shift
+    x[channel_indices(paper, ChannelId(0))[0, getattr(grid, col)(1)]] += shift
     expected = _expected_joint_violation(paper, x, name, lower, upper)
     assert expected > 0.1
     assert paper.violations(x)[family] == pytest.approx(expected, rel=1e-9)
 
 
 def test_swing_node_values_carry_the_urdf_limits_as_simple_bounds(paper):
-    idx = channel_indices(paper, "swing2")  # leg 3
-    grid = paper.channels["swing2"].grid
-    j = swing_joint_slice(3)
+    idx = channel_indices(paper, ChannelId(2))  # leg 3
+    grid = paper.channels[ChannelId(2)].grid
+    j = joint_rows(3)
     for k in range(grid.n_intervals + 1):
         np.testing.assert_array_equal(paper.lbx[idx[:, grid.col_q(k)]], ROBOT.q_lower[j.start - BASE_DOF:][:2])
         np.testing.assert_array_equal(paper.ubx[idx[:, grid.col_q(k)]], ROBOT.q_upper[j.start - BASE_DOF:][:2])
@@ -316,9 +319,9 @@ def test_periodic_satisfied_by_the_warm_start_and_violated_by_a_shift():
     assert ocp.violations(ocp.x0)["periodic"] <= 1e-15
     (block, values), = block_values(ocp, ocp.x0, "periodic")
     assert block.size == 6
-    grid = ocp.channels["trunk"].grid
+    grid = ocp.channels[TRUNK].grid
     n = grid.n_intervals
-    idx = channel_indices(ocp, "trunk")
+    idx = channel_indices(ocp, TRUNK)
     # the end of the cycle is the end of the last interval, integrated from its start node
     for row, delta, scale in ((0, 0.004, 0.01), (1, -0.003, 0.01), (2, 0.05, 0.1)):
         x = ocp.x0.copy()
@@ -339,10 +342,10 @@ def test_periodic_satisfied_by_the_warm_start_and_violated_by_a_shift():
 # --- switching families off -------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("family", sorted(set(FAMILIES) - {"stance"}))
+@pytest.mark.parametrize("family", sorted(FAMILY_NAMES - {"stance"}))
 def test_each_family_can_be_switched_off(family):
     ocp = build(nodes=3, trunk="free", constraints={family: False})
     families = {b.family for b in ocp.blocks}
     assert family not in families
-    assert families == set(FAMILIES) - {"stance", family}
+    assert families == FAMILY_NAMES - {"stance", family}
     assert family not in ocp.violations(ocp.x0)

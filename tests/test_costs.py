@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from problems import ROBOT, build, cubic_swing_x, transfer_schedule
-from tripod_opt.baseline import baseline_trajectory
-from tripod_opt.costs import ENERGY_SMOOTHING_W
-from tripod_opt.dynamics import analyse_torques
-from tripod_opt.metrics import trapezoid
+from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.analysis.metrics import trapezoid
+from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.ocp.costs import ENERGY_SMOOTHING_W
 
 CASES = {
     "paper": {"nodes": 3},

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tripod_opt.checks.diagnose import diagnose
 from tripod_opt.config import parse_config
-from tripod_opt.diagnose import diagnose
 from tripod_opt.experiment import prepare
-from tripod_opt.kinematics import hip_position, reach_bounds_m
-from tripod_opt.ocp import GaitOcp
+from tripod_opt.model.kinematics import hip_position, reach_bounds_m
+from tripod_opt.ocp.problem import GaitOcp
 
 EPSILON_M = 0.03  # shrinks leg 3's annulus to 70 mm: its stance foothold, 76–93 mm from the hip, is out of reach
 

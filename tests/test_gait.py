@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tripod_opt.config import GaitConfig, PhaseConfig
-from tripod_opt.gait import build_gait
-from tripod_opt.trajectory import phase_labels, sample_times
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.motion.trajectory import phase_labels, sample_times
 
 PAPER_FEET = np.array([[0.09, 0.05], [-0.09, 0.05], [0.01, -0.11]])
 DY = 0.03

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tripod_opt.kinematics import (
+from tripod_opt.model.kinematics import (
     UnreachableError,
     check_joint_limits,
     foot_position,
@@ -21,7 +21,7 @@ from tripod_opt.kinematics import (
     leg_rates,
     reach_bounds_m,
 )
-from tripod_opt.model import load_robot
+from tripod_opt.model.robot import load_robot
 
 ROBOT = load_robot()
 SETTINGS = settings(max_examples=60, deadline=None)

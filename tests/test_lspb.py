@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tripod_opt.lspb import lspb
+from tripod_opt.motion.lspb import lspb
 
 SETTINGS = settings(max_examples=50, deadline=None)
 joint = st.floats(-2.5, 2.5, allow_nan=False)

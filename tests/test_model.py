@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from tripod_opt.model import load_robot
+from tripod_opt.model.robot import load_robot
 
 # DESIGN.md "The paper's robot (defaults)", typed in independently of the URDF.
 A_SIDE = 0.12

@@ -6,12 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from problems import ROBOT, build, point_forces, point_trajectory, transfer_schedule
-from tripod_opt.baseline import baseline_trajectory
-from tripod_opt.dynamics import analyse_torques
-from tripod_opt.kinematics import foot_rates_core
-from tripod_opt.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
-from tripod_opt.model import BASE_DOF
+from problems import ROBOT, TRUNK, build, point_forces, point_trajectory, transfer_schedule
+from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.analysis.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
+from tripod_opt.model.kinematics import foot_rates_core
+from tripod_opt.model.robot import BASE_DOF
+from tripod_opt.motion.baseline import baseline_trajectory
 
 NODES = 4
 MARGIN_M = 0.005
@@ -85,7 +85,7 @@ def test_fine_grid_limits(fine):
 
 def test_trunk_bounds_hold_at_the_nodes(solved):
     ocp, result = solved
-    grid = ocp.channels["trunk"].grid
+    grid = ocp.channels[TRUNK].grid
     traj = ocp.trajectory(result.x, grid.node_times)
     tr = ocp.cfg.ocp.trunk
     line = ocp.gait.trunk_start_m[1] + ocp.gait.stride_m * grid.node_times / ocp.gait.cycle_s

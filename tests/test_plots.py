@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tripod_opt.animation import frame_indices, write_animation
-from tripod_opt.baseline import baseline_trajectory
+from tripod_opt.analysis.metrics import analyse_gait
 from tripod_opt.config import Config, GaitConfig, PhaseConfig
-from tripod_opt.gait import build_gait
-from tripod_opt.kinematics import foot_position, hip_position
-from tripod_opt.metrics import analyse_gait
-from tripod_opt.model import load_robot
-from tripod_opt.plots import stick_figure, write_figures
+from tripod_opt.model.kinematics import foot_position, hip_position
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.outputs.animation import frame_indices, write_animation
+from tripod_opt.outputs.plots import stick_figure, write_figures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 FIGURES = (

@@ -25,12 +25,12 @@ import json
 import numpy as np
 import pytest
 
-from tripod_opt.baseline import baseline_trajectory
+from tripod_opt.checks.simulate import simulate_gait, simulate_phase, simulation_summary
 from tripod_opt.config import parse_config
-from tripod_opt.gait import build_gait
-from tripod_opt.model import load_robot
-from tripod_opt.ocp import GaitOcp
-from tripod_opt.simulate import plot_simulation, simulate_gait, simulate_phase, simulation_summary
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp.problem import GaitOcp
 
 ROBOT = load_robot()
 CFG = parse_config({})
@@ -91,15 +91,12 @@ def test_baseline_with_restarts_reproduces_every_phase(restarted):
     assert rates[0] > 15 and rates[1] > 15 and rates[2] < 1
 
 
-def test_summary_and_figure(restarted, tmp_path):
+def test_summary(restarted):
     summary = json.loads(json.dumps(simulation_summary(restarted)))
     assert summary["dt_s"] == 1e-3 and summary["restart_s"] == 0.1
     assert set(summary["phases"]) == {"0", "1", "2"}
     assert summary["max_joint_error_rad"] == max(d.max_joint_error_rad for d in restarted.phases)
     assert restarted.q.shape == (3 * 2001, 9) and restarted.contact_forces.shape == (3 * 2001, 3, 2)
-    path = plot_simulation(tmp_path / "simulation.png", restarted, baseline_fn(np.linspace(0.0, 6.0, 301)))
-    assert path.is_file() and path.stat().st_size > 20_000
-    assert not list(tmp_path.glob(".*tmp*"))
 
 
 def test_small_optimum_with_restarts():

@@ -28,14 +28,14 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from tripod_opt.baseline import baseline_trajectory, stance_ik
+from tripod_opt.analysis.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
+from tripod_opt.analysis.stability import trajectory_zmp, zmp_on_support_line
 from tripod_opt.config import GaitConfig
-from tripod_opt.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
-from tripod_opt.gait import build_gait
-from tripod_opt.kinematics import UnreachableError, inverse_kinematics, leg_rates
-from tripod_opt.model import load_robot
-from tripod_opt.stability import trajectory_zmp, zmp_on_support_line
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics, leg_rates
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.motion.trajectory import Trajectory
 
 ROBOT = load_robot()
 G = 9.81

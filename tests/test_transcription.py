@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from tripod_opt.transcription import ChannelGrid, Scheme, locate, simpson_weights
+from tripod_opt.ocp.transcription import ChannelGrid, Scheme, locate, simpson_weights
 
 # degree of the acceleration polynomial each scheme represents exactly
 EXACT_DEGREE = {"hermite_simpson": 2, "linear_acceleration": 1}

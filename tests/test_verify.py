@@ -17,11 +17,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from problems import TRUNK
+from tripod_opt.checks.verify import fine_grid_times, verification_summary, verification_table, verify_solution
 from tripod_opt.config import parse_config
-from tripod_opt.gait import build_gait
-from tripod_opt.model import load_robot
-from tripod_opt.ocp import GaitOcp
-from tripod_opt.verify import fine_grid_times, verification_summary, verification_table, verify_solution
+from tripod_opt.model.robot import load_robot
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp.problem import GaitOcp
 
 MARGIN = 0.005
 PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
@@ -58,14 +59,14 @@ def test_grid_is_refined_collocation_grid(solved):
         assert tp.size == 10 * 4 + 1
         assert tp[0] == phase.start_s and phase.end_s - tp[-1] == pytest.approx(1e-12, abs=1e-14)
     # refine = points_per_interval reproduces the optimiser's own constraint points
-    t_pts, labels_pts = fine_grid_times(ocp, refine=ocp.points_per_interval)
-    np.testing.assert_allclose(t_pts, ocp.t, atol=1e-11)
-    np.testing.assert_array_equal(labels_pts, ocp.point_phase)
+    t_pts, labels_pts = fine_grid_times(ocp, refine=ocp.transcription.points_per_interval)
+    np.testing.assert_allclose(t_pts, ocp.grid.t, atol=1e-11)
+    np.testing.assert_array_equal(labels_pts, ocp.grid.phase)
 
 
 def test_solution_satisfies_every_family_at_the_constraint_points(solved):
     _, _, ocp, x = solved
-    checks = verify_solution(ocp, x, refine=ocp.points_per_interval)
+    checks = verify_solution(ocp, x, refine=ocp.transcription.points_per_interval)
     enabled = [f for f in ("dynamics", "swing", "zmp", "reach", "joint_limits", "velocity_limits", "torque_limits",
                            "periodic")]
     assert set(enabled) <= set(checks) and {"stance_slip", "zmp_margin", "trunk_bounds"} <= set(checks)
@@ -97,7 +98,7 @@ def test_raised_margin_is_reported_in_the_right_phase_by_the_right_amount(solved
     checks = verify_solution(strict, x, refine=10)
     zm = checks["zmp_margin"]
     assert zm.violation == pytest.approx(0.003 + base.worst_excess, abs=1e-12)
-    assert 0.003 - ocp.ocp.zmp_buffer_m - 1e-6 <= zm.violation <= 0.0035
+    assert 0.003 - ocp.cfg.ocp.zmp_buffer_m - 1e-6 <= zm.violation <= 0.0035
     assert zm.phase == base.phase and gait.phases[zm.phase].is_swing
     assert checks["zmp"].violation > 0 and gait.phases[checks["zmp"].phase].is_swing
     assert checks["dynamics"].violation <= 1e-8  # the motion did not change
@@ -105,7 +106,7 @@ def test_raised_margin_is_reported_in_the_right_phase_by_the_right_amount(solved
 
 def test_trunk_yaw_pushed_past_its_bound(solved):
     _, gait, ocp, x = solved
-    trunk = ocp.channels["trunk"]
+    trunk = ocp.channels[TRUNK]
     where = np.array(ca.Function("index", [ocp.x], [trunk.sym])(np.arange(x.size, dtype=float))).astype(int)
     phase = gait.phases[3]
     k = int(np.argmin(np.abs(trunk.grid.node_times - (phase.start_s + 0.5 * phase.duration_s))))

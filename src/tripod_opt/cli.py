@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tripod_opt.config import ConfigError, load_config
 from tripod_opt.experiment import EXIT_BAD_INPUT, Log, prepare, run_experiment
-from tripod_opt.kinematics import UnreachableError
+from tripod_opt.model.kinematics import UnreachableError
 
 
 def get_argument_parser() -> argparse.ArgumentParser:

@@ -17,18 +17,19 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from tripod_opt.baseline import baseline_trajectory, check_footholds
-from tripod_opt.config import Config, GaitConfig, PhaseConfig
-from tripod_opt.diagnose import diagnose
-from tripod_opt.gait import Gait, build_gait
-from tripod_opt.metrics import GaitAnalysis, analyse_gait, gait_summary
-from tripod_opt.model import DEFAULT_URDF, Robot, load_robot
-from tripod_opt.ocp import GaitOcp
-from tripod_opt.report import report_markdown
-from tripod_opt.results import staged_folder, write_json, write_trajectory
-from tripod_opt.simulate import plot_simulation, simulate_gait, simulation_summary
-from tripod_opt.trajectory import sample_times
-from tripod_opt.verify import verification_summary, verify_solution
+from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
+from tripod_opt.checks.diagnose import Diagnosis, diagnose
+from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
+from tripod_opt.checks.verify import verification_summary, verify_solution
+from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig
+from tripod_opt.model.kinematics import UnreachableError
+from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
+from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
+from tripod_opt.motion.gait import Gait, build_gait
+from tripod_opt.motion.trajectory import sample_times
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.outputs.report import report_markdown
+from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -70,12 +71,15 @@ def baseline_gait_config(cfg: Config) -> GaitConfig:
 
 
 def prepare(cfg: Config) -> Prepared:
-    """Load the robot and check every foothold is reachable; raises ConfigError / UnreachableError."""
+    """Load the robot and check every foothold is reachable; raises ConfigError naming the field."""
     robot = load_robot(cfg.urdf_path() or DEFAULT_URDF)
     gait = build_gait(cfg.gait)
     base_gait = build_gait(baseline_gait_config(cfg))
     for g in (gait, base_gait):
-        check_footholds(robot, g, cfg.robot.knee_branch)
+        try:
+            check_footholds(robot, g, cfg.robot.knee_branch)
+        except UnreachableError as exc:
+            raise ConfigError(f"gait.footholds_m[{exc.leg - 1}]", str(exc)) from None
     return Prepared(robot, gait, base_gait)
 
 
@@ -84,9 +88,22 @@ def _solver_entry(result) -> dict:
             "bridge_time_s": result.bridge_time_s, "start": result.start}
 
 
-def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None):
-    """Solve the OCP; return (summary entry, analysis, simulations); analysis None if infeasible, simulations None
-    if infeasible or switched off."""
+@dataclass(frozen=True)
+class OptimalRun:
+    """What `run_optimal` produced: the summary entry, and either the analysis or the diagnosis."""
+
+    entry: dict  # the summary.json entry of the optimum
+    analysis: GaitAnalysis | None  # None when the OCP was not solved
+    simulations: tuple[SimulationResult, SimulationResult] | None  # open loop, restarted; None if switched off
+    diagnosis: Diagnosis | None  # only when the OCP was not solved
+
+    @property
+    def solved(self) -> bool:
+        return self.analysis is not None
+
+
+def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None) -> OptimalRun:
+    """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none."""
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -94,7 +111,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
             cfg.ocp, ipopt={"output_file": str(ipopt_log), "file_print_level": 5, **cfg.ocp.ipopt}))
     ocp = GaitOcp(prep.robot, prep.gait, cfg)
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; solving with IPOPT "
-        f"(warm start: {cfg.ocp.start})")
+        f"(warm start: {ocp.guess.source})")
     result = ocp.solve()
     log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
@@ -105,15 +122,14 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         text = diagnosis.text()
         log.error(text)
         entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
-        return entry, None, text
+        return OptimalRun(entry, None, None, diagnosis)
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
     log("verifying on a grid 10x finer than the collocation grid")
-    checks = verify_solution(ocp, result.x, refine=10)
-    entry["verification"] = verification_summary(checks)
+    entry["verification"] = verification_summary(verify_solution(ocp, result.x, refine=10))
     if not cfg.output.simulate:
-        return entry, analysis, None
+        return OptimalRun(entry, analysis, None, None)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     motion = functools.partial(ocp.trajectory, result.x)
@@ -121,7 +137,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     restarted = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt, restart_s=0.1)
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return entry, analysis, (open_loop, restarted)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -141,23 +157,25 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             analysis = analyse_gait(prep.robot, "baseline", traj)
             runs["baseline"] = (prep.baseline_gait, analysis)
             summary["gaits"]["baseline"] = gait_summary(prep.baseline_gait, analysis, None)
+        optimal = None
         if "optimal" in cfg.experiment.gaits:
-            entry, analysis, sims = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
-            summary["gaits"]["optimal"] = entry
-            if analysis is not None:
-                runs["optimal"] = (prep.gait, analysis)
-                if sims is not None:
-                    plot_simulation(out / "forward_simulation_open_loop.png", sims[0])
-                    plot_simulation(out / "forward_simulation_restarted.png", sims[1])
+            optimal = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
+            summary["gaits"]["optimal"] = optimal.entry
+            if optimal.analysis is not None:
+                runs["optimal"] = (prep.gait, optimal.analysis)
             else:
                 status = EXIT_INFEASIBLE
         for name, (_, analysis) in runs.items():
             write_trajectory(out / f"trajectory_{name}.npz", analysis)
         log("writing figures")
-        from tripod_opt.animation import write_animation  # plots are a leaf: imported only when drawing
-        from tripod_opt.plots import write_figures
+        from tripod_opt.outputs.animation import write_animation  # plots are a leaf: imported only when drawing
+        from tripod_opt.outputs.plots import write_figures
+        from tripod_opt.outputs.simulation_figure import plot_simulation
 
         write_figures(out, prep.robot, runs, cfg.stability.zmp_margin_m)
+        if optimal is not None and optimal.simulations is not None:
+            plot_simulation(out / "forward_simulation_open_loop.png", optimal.simulations[0])
+            plot_simulation(out / "forward_simulation_restarted.png", optimal.simulations[1])
         if cfg.output.animation:
             for name, (gait, analysis) in runs.items():
                 log(f"animating the {name} gait")

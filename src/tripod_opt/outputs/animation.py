@@ -6,7 +6,7 @@ cycle (≈ `fps` frames per second of motion; when the cap bites, the GIF plays
 faster than real time and the time label shows the true time) and writes
 them with matplotlib's `FuncAnimation` + `PillowWriter`.
 
-Each frame shows the stick figure of `plots.stick_figure` (stance feet
+Each frame shows the stick figure of `drawing.stick_figure` (stance feet
 filled, swing foot hollow), every foothold of the cycle (faint) and the ones
 in use (×), the trunk path so far, the support line of the current swing
 phase (the triangle of the three feet in a transfer phase) and the ZMP point
@@ -30,10 +30,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 
-from tripod_opt.gait import Gait
-from tripod_opt.metrics import GaitAnalysis
-from tripod_opt.model import Robot
-from tripod_opt.plots import LEG_COLOURS, atomic_write, footholds_of, stick_figure
+from tripod_opt.analysis.metrics import GaitAnalysis
+from tripod_opt.model.robot import Robot
+from tripod_opt.motion.gait import Gait
+from tripod_opt.outputs.drawing import LEG_COLOURS, atomic_write, footholds_of, stick_figure
 
 ZMP_INSIDE = "tab:green"
 ZMP_OUTSIDE = "tab:red"

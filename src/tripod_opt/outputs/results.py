@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tripod_opt.metrics import GaitAnalysis
+from tripod_opt.analysis.metrics import GaitAnalysis
 
 
 def _json_safe(value):

@@ -1,4 +1,4 @@
-"""The phase schedule of one gait cycle (paper Table 2, DESIGN.md "Gait").
+"""The phase schedule of one gait cycle (paper Table 2, docs/model.md "Gait").
 
 A cycle is a sequence of phases. In a swing phase one foot moves from its
 old foothold to old + (0, Δy) while the other two stay put; in a transfer
@@ -61,9 +61,19 @@ class Gait:
 
     def paper_trunk(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The paper's trunk motion: x = x0, y = y0 + Δy t / T, no yaw. Pose, rate, acceleration."""
+        pose, rate, acc = self.paper_trunk_path(np.array([t]))
+        return pose[0], rate[0], acc[0]
+
+    def paper_trunk_path(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`paper_trunk` at K times: (K, 3) pose, rate and acceleration."""
+        t = np.asarray(t, dtype=float)
         speed = self.stride_m / self.cycle_s
-        pose = np.array([self.trunk_start_m[0], self.trunk_start_m[1] + speed * t, 0.0])
-        return pose, np.array([0.0, speed, 0.0]), np.zeros(3)
+        pose = np.zeros((t.size, 3))
+        pose[:, 0] = self.trunk_start_m[0]
+        pose[:, 1] = self.trunk_start_m[1] + speed * t
+        rate = np.zeros((t.size, 3))
+        rate[:, 1] = speed
+        return pose, rate, np.zeros((t.size, 3))
 
 
 def build_gait(cfg: GaitConfig) -> Gait:

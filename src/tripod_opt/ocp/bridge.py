@@ -1,7 +1,7 @@
 """Pinocchio dynamics inside CasADi: callbacks with analytical derivatives.
 
 The PyPI `pin` wheel ships no `pinocchio.casadi`, so CasADi reaches Pinocchio
-through `casadi.Callback` objects (STYLE.md "Our particular constraint"). This
+through `casadi.Callback` objects. This
 module is the only place that knows how.
 
 Design, and why:
@@ -12,7 +12,7 @@ Design, and why:
   by the overhead. Callbacks use `eval_buffer` (raw column-major nonzero
   buffers, no DM allocation).
 - First derivatives are Pinocchio's analytical ones (`computeRNEADerivatives`,
-  `getFrameJacobian`, `jacobianCenterOfMass`); the q-dependence of the contact
+  `getFrameJacobian`); the q-dependence of the contact
   term Jᵀf uses the kinematic Hessian of the foot points, built in closed form
   from the same frame Jacobians (see `_point_hessians`).
 - Jacobians are block diagonal over points (column j of the inputs only acts on
@@ -23,7 +23,6 @@ Design, and why:
   the other blocks follow from the symmetry of second derivatives, are exact
   (∂²τ/∂v², τ being quadratic in v) or vanish (τ is affine in a and f).
   Pinocchio's Python bindings have no `computeRNEASecondOrderDerivatives`.
-  Foot positions get their exact Hessian from `_point_hessians`.
 - Each callback memoises its last inputs and outputs: IPOPT evaluates f, g, ∇f
   and ∂g at the same x through separate CasADi functions, so most value calls
   repeat the previous one.
@@ -47,7 +46,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.model import Robot
+from tripod_opt.model.robot import Robot
 
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 FD_STEP = 1e-5  # relative step for the finite-difference second derivatives (truncation ~h², rounding ~eps/h)
@@ -316,101 +315,6 @@ class InverseDynamics(PointModel):
         return {(1, 1): out}
 
 
-class FootPositions(PointModel):
-    """World (x, y) of the feet, rows x1, y1, x2, y2, x3, y3 [m] (`framesForwardKinematics`, `getFrameJacobian`).
-
-    Second derivatives are exact (`_point_hessians`).
-    """
-
-    name = "foot_positions"
-    in_names = ("q",)
-    out_name = "p_feet"
-
-    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...]):
-        self.model, self.data, self.feet = model, model.createData(), foot_frame_ids
-        self.in_dims, self.out_dim = (model.nv,), 2 * len(foot_frame_ids)
-
-    def values(self, x: list[np.ndarray]) -> np.ndarray:
-        (q,) = x
-        out = np.empty((q.shape[0], len(self.feet), 2))
-        for j in range(q.shape[0]):
-            pin.framesForwardKinematics(self.model, self.data, q[j])
-            for i, frame in enumerate(self.feet):
-                out[j, i] = self.data.oMf[frame].translation[:2]
-        return out.reshape(q.shape[0], -1)
-
-    def frame_jacobians(self, q: np.ndarray) -> np.ndarray:
-        """(M, F, 6, nv) LOCAL_WORLD_ALIGNED frame Jacobians of the feet."""
-        jac = np.empty((q.shape[0], len(self.feet), 6, self.model.nv))
-        for j in range(q.shape[0]):
-            pin.computeJointJacobians(self.model, self.data, q[j])
-            for i, frame in enumerate(self.feet):
-                jac[j, i] = pin.getFrameJacobian(self.model, self.data, frame, WORLD_ALIGNED)
-        return jac
-
-    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
-        jac = self.frame_jacobians(x[0])
-        return [jac[:, :, :2, :].reshape(jac.shape[0], self.out_dim, self.model.nv)]
-
-    def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
-        hess = _point_hessians(self.frame_jacobians(x[0]))[:, :, :2]
-        return {(0, 0): hess.reshape(hess.shape[0], self.out_dim, self.model.nv, self.model.nv)}
-
-
-class FootVelocities(FootPositions):
-    """World (x, y) velocities of the feet, J(q) v [m/s]; ∂/∂q = Σ_k ∂²p/∂q∂q_k v_k (`_point_hessians`)."""
-
-    name = "foot_velocities"
-    in_names = ("q", "v")
-    out_name = "v_feet"
-    zero_second_blocks = frozenset({(1, 1)})  # linear in v
-
-    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...]):
-        super().__init__(model, foot_frame_ids)
-        self.in_dims = (model.nv, model.nv)
-
-    def values(self, x: list[np.ndarray]) -> np.ndarray:
-        q, v = x
-        jac = self.frame_jacobians(q)[:, :, :2, :].reshape(q.shape[0], self.out_dim, self.model.nv)
-        return np.einsum("mok,mk->mo", jac, v)
-
-    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
-        q, v = x
-        jac6 = self.frame_jacobians(q)
-        hess = _point_hessians(jac6)[:, :, :2].reshape(q.shape[0], self.out_dim, self.model.nv, self.model.nv)
-        d_q = np.einsum("mokl,mk->mol", hess, v)
-        return [d_q, jac6[:, :, :2, :].reshape(q.shape[0], self.out_dim, self.model.nv)]
-
-    second_derivatives = PointModel.second_derivatives
-
-
-class CenterOfMass(PointModel):
-    """World (x, y) of the centre of mass [m] (`pin.centerOfMass`, `pin.jacobianCenterOfMass`)."""
-
-    name = "center_of_mass"
-    in_names = ("q",)
-    out_name = "com"
-    out_dim = 2
-
-    def __init__(self, model: pin.Model):
-        self.model, self.data = model, model.createData()
-        self.in_dims = (model.nv,)
-
-    def values(self, x: list[np.ndarray]) -> np.ndarray:
-        (q,) = x
-        out = np.empty((q.shape[0], 2))
-        for j in range(q.shape[0]):
-            out[j] = pin.centerOfMass(self.model, self.data, q[j], False)[:2]
-        return out
-
-    def jacobians(self, x: list[np.ndarray]) -> list[np.ndarray]:
-        (q,) = x
-        out = np.empty((q.shape[0], 2, self.model.nv))
-        for j in range(q.shape[0]):
-            out[j] = pin.jacobianCenterOfMass(self.model, self.data, q[j], False)[:2]
-        return [out]
-
-
 # --------------------------------------------------------------------------- CasADi side
 
 
@@ -617,15 +521,3 @@ class PinocchioBridge:
         f rows fx1, fy1, fx2, fy2, fx3, fy3: world-frame force of the wall on foot i [N].
         """
         return self._function(InverseDynamics, n_points, self.robot.foot_frame_ids)
-
-    def foot_positions(self, n_points: int) -> ca.Function:
-        """q → (6 × M) world x, y of feet 1..3 [m]."""
-        return self._function(FootPositions, n_points, self.robot.foot_frame_ids)
-
-    def foot_velocities(self, n_points: int) -> ca.Function:
-        """(q, v) → (6 × M) world ẋ, ẏ of feet 1..3 [m/s]."""
-        return self._function(FootVelocities, n_points, self.robot.foot_frame_ids)
-
-    def center_of_mass(self, n_points: int) -> ca.Function:
-        """q → (2 × M) world x, y of the centre of mass [m]."""
-        return self._function(CenterOfMass, n_points)

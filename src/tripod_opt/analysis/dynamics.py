@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.model import BASE_DOF, Robot
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.model.robot import BASE_DOF, Robot
+from tripod_opt.motion.trajectory import Trajectory
 
 
 def foot_jacobians(robot: Robot, data: pin.Data, q: np.ndarray) -> np.ndarray:

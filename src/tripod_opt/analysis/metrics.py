@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.dynamics import TorqueAnalysis, analyse_torques
-from tripod_opt.gait import Gait
-from tripod_opt.model import Robot
-from tripod_opt.stability import ZmpOnLine, trajectory_zmp
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.analysis.dynamics import TorqueAnalysis, analyse_torques
+from tripod_opt.analysis.stability import ZmpOnLine, trajectory_zmp
+from tripod_opt.model.robot import Robot
+from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

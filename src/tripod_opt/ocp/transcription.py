@@ -30,6 +30,8 @@ from functools import cached_property
 import numpy as np
 from numpy.polynomial import polynomial as P
 
+from tripod_opt.motion.gait import Gait, Phase
+
 SCHEMES = {"hermite_simpson": (0.0, 0.5, 1.0), "linear_acceleration": (0.0, 1.0)}
 
 
@@ -158,6 +160,103 @@ class ChannelGrid:
         interior = self.scheme.knots[1:-1]
         inner = (self.node_times[:-1, None] + h[:, None] * interior[None, :]).ravel()
         return self.node_times.copy(), inner
+
+    def from_knots(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, a_interior: np.ndarray) -> np.ndarray:
+        """The (nz, n_cols) matrix holding q, v, a at the nodes (nz, N+1) and a at the interior knots (nz, N·n_int).
+
+        The inverse of reading a channel at `knot_times`: a motion sampled there becomes the channel's values.
+        """
+        n = self.n_intervals
+        x = np.zeros((q.shape[0], self.n_cols))
+        x[:, [self.col_q(k) for k in range(n + 1)]] = q
+        x[:, [self.col_v(k) for k in range(n + 1)]] = v
+        x[:, [self.col_a(k) for k in range(n + 1)]] = a
+        if self.scheme.n_interior:
+            x[:, [self.col_interior(k, j) for k in range(n) for j in range(self.scheme.n_interior)]] = a_interior
+        return x
+
+    def node_bounds(self, q_bounds: tuple[np.ndarray, np.ndarray] | None,
+                    v_bounds: tuple[np.ndarray, np.ndarray] | None, nz: int) -> tuple[np.ndarray, np.ndarray]:
+        """Simple bounds (lower, upper), each (nz, n_cols), on the node values of q and v; ±inf elsewhere.
+
+        `q_bounds` and `v_bounds` are (lower, upper) pairs broadcast to (nz, N+1), or None for no bound.
+        """
+        lo = np.full((nz, self.n_cols), -np.inf)
+        hi = np.full((nz, self.n_cols), np.inf)
+        n = self.n_intervals + 1
+        for col, bounds in ((self.col_q, q_bounds), (self.col_v, v_bounds)):
+            if bounds is None:
+                continue
+            cols = [col(k) for k in range(n)]
+            lo[:, cols] = np.broadcast_to(bounds[0], (nz, n))
+            hi[:, cols] = np.broadcast_to(bounds[1], (nz, n))
+        return lo, hi
+
+
+@dataclass(frozen=True)
+class PointGrid:
+    """The constraint points of a whole cycle, phase after phase (a switch time belongs to both phases)."""
+
+    t: np.ndarray  # (M,) s
+    phase: np.ndarray  # (M,) int
+    on_node: np.ndarray  # (M,) bool: the point is a node of its phase's grid
+    weights: np.ndarray  # (M,) quadrature weights of ∫ over the cycle (composite Simpson per interval) [s]
+
+    @property
+    def size(self) -> int:
+        return self.t.size
+
+    def cols(self, phase: int) -> np.ndarray:
+        return np.flatnonzero(self.phase == phase)
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """How a gait is discretised, apart from what it must satisfy: grids, constraint points, quadrature.
+
+    Every phase has `nodes_per_phase` equal intervals; the trunk channel runs
+    on the union of the phase grids, each swing channel on its phase's grid.
+    Path constraints and integrands are evaluated at `points_per_interval`
+    uniform points per interval (the interval's knots among them).
+    """
+
+    scheme: Scheme
+    nodes_per_phase: int
+    points_per_interval: int
+
+    def node_times(self, phase: Phase) -> np.ndarray:
+        return np.linspace(phase.start_s, phase.end_s, self.nodes_per_phase + 1)
+
+    def point_times(self, phase: Phase) -> np.ndarray:
+        """Uniform constraint points of a phase, both ends included."""
+        n = self.nodes_per_phase * self.points_per_interval
+        return phase.start_s + phase.duration_s * np.arange(n + 1) / n
+
+    def quadrature(self, phase: Phase) -> np.ndarray:
+        """Composite Simpson weights over a phase's constraint points (interval ends shared) [s]."""
+        n, per = self.nodes_per_phase, self.points_per_interval
+        w_int = simpson_weights(per, phase.duration_s / n)
+        w = np.zeros(n * per + 1)
+        for k in range(n):
+            w[k * per : (k + 1) * per + 1] += w_int
+        return w
+
+    def points(self, gait: Gait) -> PointGrid:
+        t, phase, on_node, weights = [], [], [], []
+        for p in gait.phases:
+            times = self.point_times(p)
+            t.append(times)
+            phase.append(np.full(times.size, p.index))
+            on_node.append(np.arange(times.size) % self.points_per_interval == 0)
+            weights.append(self.quadrature(p))
+        return PointGrid(*(np.concatenate(x) for x in (t, phase, on_node, weights)))
+
+    def trunk_grid(self, gait: Gait) -> ChannelGrid:
+        """The trunk's grid: every phase's nodes, switch times once."""
+        return ChannelGrid(self.scheme, np.unique(np.concatenate([self.node_times(p) for p in gait.phases])))
+
+    def phase_grid(self, phase: Phase) -> ChannelGrid:
+        return ChannelGrid(self.scheme, self.node_times(phase))
 
 
 def locate(times: np.ndarray, node_times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.gait import Gait
+from tripod_opt.motion.gait import Gait
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,12 @@ import numpy as np
 
 
 def lspb(
-    q0: np.ndarray, qf: np.ndarray, duration_s: float, blend_s: float, t: float
+    q0: np.ndarray, qf: np.ndarray, duration_s: float, blend_s: float, t: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity and acceleration at time t ∈ [0, duration_s] (clamped)."""
+    """Position, velocity and acceleration at time t ∈ [0, duration_s] (clamped).
+
+    Scalar t gives arrays shaped like q0; an array of K times gives (K, *q0.shape).
+    """
     if duration_s <= 0:
         raise ValueError(f"lspb: duration_s must be > 0, got {duration_s}")
     if not 0 < blend_s <= duration_s / 2:
@@ -26,10 +29,15 @@ def lspb(
     q0 = np.asarray(q0, dtype=float)
     qf = np.asarray(qf, dtype=float)
     acc = (qf - q0) / (blend_s * (duration_s - blend_s))
-    t = float(np.clip(t, 0.0, duration_s))
-    if t <= blend_s:
-        return q0 + 0.5 * acc * t**2, acc * t, acc.copy()
-    if t < duration_s - blend_s:
-        return q0 + acc * blend_s * (t - 0.5 * blend_s), acc * blend_s, np.zeros_like(acc)
+    scalar = np.ndim(t) == 0
+    t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, duration_s).reshape((-1,) + (1,) * q0.ndim)
     tr = duration_s - t
-    return qf - 0.5 * acc * tr**2, acc * tr, -acc
+    first, last = t <= blend_s, t >= duration_s - blend_s
+    zero = np.zeros_like(t)
+    position = np.where(first, q0 + 0.5 * acc * t**2,
+                        np.where(last, qf - 0.5 * acc * tr**2, q0 + acc * blend_s * (t - 0.5 * blend_s)))
+    velocity = np.where(first, acc * t, np.where(last, acc * tr, acc * blend_s + zero))
+    acceleration = np.where(first, acc + zero, np.where(last, -acc + zero, zero))
+    if scalar:
+        return position[0], velocity[0], acceleration[0]
+    return position, velocity, acceleration

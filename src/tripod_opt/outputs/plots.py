@@ -37,33 +37,24 @@ is written under a temporary name in `out_dir` and moved into place with
 
 from __future__ import annotations
 
-import os
-import uuid
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator
 
-from tripod_opt.gait import Gait, Phase
-from tripod_opt.kinematics import foot_position, hip_position, unit
-from tripod_opt.metrics import GaitAnalysis, gait_summary
-from tripod_opt.model import BASE_DOF, Robot
+from tripod_opt.analysis.metrics import GaitAnalysis, gait_summary
+from tripod_opt.model.robot import Robot
+from tripod_opt.motion.gait import Gait, Phase
+from tripod_opt.outputs.drawing import LEG_COLOURS, draw_robot, footholds_of, new_figure, save_figure, stick_figure
 
-DPI = 110
 MNM_PER_NM = 1e3  # torques are plotted in mN·m
 MM_PER_M = 1e3
 GAIT_ORDER = ("baseline", "optimal")
 GAIT_STYLES = {"baseline": "-", "optimal": "--"}
 GAIT_COLOURS = {"baseline": "0.15", "optimal": "tab:red"}
 OTHER_STYLES = (":", "-.")
-LEG_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 JOINT_NAMES = ("hip", "knee")
 COMPONENTS = (  # attribute of TorqueAnalysis, label, colour
     ("tau_M", "τ_M inertial  M(q)a", "tab:blue"),
@@ -73,59 +64,6 @@ COMPONENTS = (  # attribute of TorqueAnalysis, label, colour
 )
 
 Runs = dict[str, tuple[Gait, GaitAnalysis]]
-
-
-# --- robot drawing geometry ---------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StickFigure:
-    """World (x, y) points [m] of the robot drawn as sticks at one configuration."""
-
-    trunk_m: np.ndarray  # (3, 2) vertices of the trunk triangle
-    hips_m: np.ndarray  # (3, 2), midpoints of the trunk's edges
-    knees_m: np.ndarray  # (3, 2)
-    feet_m: np.ndarray  # (3, 2)
-
-
-def stick_figure(robot: Robot, q: np.ndarray) -> StickFigure:
-    """Trunk triangle, hips, knees and feet for q = (x_b, y_b, θ_b, hip/knee of legs 1–3).
-
-    hip = (x_b, y_b) + r·u(θ_b + θ1ⁱ), knee = hip + L1·u(θ_b + θ1ⁱ + θ2),
-    foot = eq. (1) (`kinematics.foot_position`). The hips are the midpoints of
-    the trunk's edges (DESIGN.md "Reachability"), so the vertex shared by the
-    edges through hips i and j is hip_i + hip_j − hip_k: for the paper's layout
-    (hips at 30°, 150°, 270°, radius r = a/(2√3)) that is 2r at θ_b + 90°,
-    210°, 330°, read from the model rather than assumed.
-    """
-    q = np.asarray(q, dtype=float)
-    pose = q[:BASE_DOF]
-    hips, knees, feet = [], [], []
-    for i, leg in enumerate(robot.legs):
-        q_leg = q[BASE_DOF + 2 * i : BASE_DOF + 2 * i + 2]
-        hip = hip_position(leg, pose)
-        hips.append(hip)
-        knees.append(hip + leg.thigh_m * unit(pose[2] + leg.hip_angle_rad + q_leg[0]))
-        feet.append(foot_position(leg, pose, q_leg))
-    hips_m = np.array(hips)
-    trunk = np.array([hips_m[i] + hips_m[(i + 1) % 3] - hips_m[(i + 2) % 3] for i in range(3)])
-    return StickFigure(trunk_m=trunk, hips_m=hips_m, knees_m=np.array(knees), feet_m=np.array(feet))
-
-
-def draw_robot(
-    ax: Axes, figure: StickFigure, stance: np.ndarray, offset_m: np.ndarray | None = None,
-    alpha: float = 1.0, linewidth: float = 1.8,
-) -> None:
-    """Trunk triangle, legs (hip–knee–foot, coloured per leg), stance feet filled, swing foot hollow."""
-    off = np.zeros(2) if offset_m is None else np.asarray(offset_m, dtype=float)
-    ax.add_patch(Polygon(figure.trunk_m + off, closed=True, facecolor="0.85", edgecolor="0.2",
-                         linewidth=linewidth * 0.7, alpha=alpha, zorder=3))
-    for i in range(3):
-        pts = np.array([figure.hips_m[i], figure.knees_m[i], figure.feet_m[i]]) + off
-        ax.plot(pts[:, 0], pts[:, 1], "-", color=LEG_COLOURS[i], lw=linewidth, alpha=alpha, zorder=4,
-                marker="o", markersize=2.5, markevery=[0, 1])
-        ax.plot(*pts[2], "o", markersize=6, markeredgecolor=LEG_COLOURS[i], markeredgewidth=1.5,
-                markerfacecolor=LEG_COLOURS[i] if stance[i] else "white", alpha=alpha, zorder=5)
 
 
 # --- helpers ------------------------------------------------------------------------------------
@@ -143,36 +81,6 @@ def _style(name: str, k: int) -> str:
 
 def _colour(name: str, k: int) -> str:
     return GAIT_COLOURS.get(name, f"C{k + 4}")
-
-
-def new_figure(width_in: float, height_in: float, **kwargs) -> Figure:
-    fig = Figure(figsize=(width_in, height_in), **kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def atomic_write(path: Path, writer: Callable[[Path], None]) -> Path:
-    """Call `writer(tmp)` on a temporary name beside `path` (same suffix), then move it into place.
-
-    The temporary name is hidden (leading dot) and unique per process and call; it is removed if
-    `writer` fails, so only complete files ever appear under `path`.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    try:
-        return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
-    finally:
-        fig.clear()
 
 
 def swing_phase_of(gait: Gait, leg: int) -> Phase | None:
@@ -261,7 +169,7 @@ def fig3_decomposition(path: Path, runs: Runs) -> Path:
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=5 if len(ordered) > 1 else 3, fontsize=8.5)
     fig.suptitle("Fig. 3 — joint torque decomposition τ = τ_M + τ_H + τ_G + τ_R over the swing phase of leg 1")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def fig_phase_torques(path: Path, runs: Runs, swing_leg: int, number: int) -> Path:
@@ -287,7 +195,7 @@ def fig_phase_torques(path: Path, runs: Runs, swing_leg: int, number: int) -> Pa
         ax.set_title(f"({'ab'[joint]}) joint {joint + 1}: {JOINT_NAMES[joint]} of each leg", fontsize=10)
     axes[0].legend(handles=_leg_handles() + _gait_handles(ordered, colour="0.3"), fontsize=8.5, ncol=2)
     fig.suptitle(f"Fig. {number} — joint torques during the swing phase of leg {swing_leg}")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 # --- comparisons over the cycle -----------------------------------------------------------------
@@ -322,7 +230,7 @@ def torques_cycle(path: Path, runs: Runs) -> Path:
             ax.set_xlabel("time [s]")
     axes[0].legend(handles=_gait_handles(ordered), fontsize=8.5)
     fig.suptitle("Joint torques over one gait cycle (vertical lines: phase switches)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def contact_forces(path: Path, runs: Runs) -> Path:
@@ -343,7 +251,7 @@ def contact_forces(path: Path, runs: Runs) -> Path:
             ax.set_xlabel("time [s]")
     axes[0].legend(handles=_gait_handles(ordered), fontsize=8.5)
     fig.suptitle("Contact forces of the wall on the feet (world frame; gravity is −y)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
@@ -399,13 +307,7 @@ def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
             ax_s.legend(fontsize=8, loc="best")
             ax_m.legend(fontsize=8, loc="best")
     fig.suptitle("ZMP on the support line (inside the segment: 0 ≤ s ≤ 1, margin > 0)")
-    return _save(fig, path)
-
-
-def footholds_of(gait: Gait) -> np.ndarray:
-    """(n, 3, 2): every distinct set of footholds the schedule visits, in order."""
-    sets = [gait.phases[0].footholds_start_m] + [p.footholds_end_m for p in gait.phases]
-    return np.array(sets)
+    return save_figure(fig, path)
 
 
 def paths(path: Path, robot: Robot, runs: Runs) -> Path:
@@ -455,7 +357,7 @@ def paths(path: Path, robot: Robot, runs: Runs) -> Path:
     ]
     main.legend(handles=handles, fontsize=8, loc="lower left")
     fig.suptitle("Trunk and foot paths over one cycle (wall plane, gravity −y)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def snapshot_indices(analysis: GaitAnalysis, count: int) -> np.ndarray:
@@ -497,7 +399,7 @@ def gait_strip(path: Path, robot: Robot, runs: Runs, snapshots: int = 8) -> Path
     fig.suptitle(f"Gait snapshots over one cycle, each shifted right by {step:.2f} m (stance feet filled, "
                  "swing foot hollow, × = foothold the foot is on or going to; lines: trunk and foot paths)",
                  fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def torque_bars(path: Path, runs: Runs) -> Path:
@@ -524,7 +426,7 @@ def torque_bars(path: Path, runs: Runs) -> Path:
         ax.legend(fontsize=8.5)
         ax.margins(y=0.12)
     fig.suptitle("Joint torque figures of merit over one cycle")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 # --- entry point ----------------------------------------------------------------------------------
@@ -554,4 +456,4 @@ def write_figures(out_dir: Path, robot: Robot, runs: Runs, zmp_margin_m: float) 
     ]
 
 
-__all__ = ["StickFigure", "draw_robot", "stick_figure", "swing_phase_of", "write_figures"]
+__all__ = ["swing_phase_of", "write_figures"]

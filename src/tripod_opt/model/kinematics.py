@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from tripod_opt.model import LegGeometry, Robot
+from tripod_opt.model.robot import LegGeometry, Robot
 
 
 class UnreachableError(ValueError):

@@ -3,8 +3,8 @@
 The URDF describes the robot only (trunk as root link). The planar base —
 x, y translation in the wall plane and yaw about the wall normal — is added
 here as a composite root joint PX·PY·RZ, which keeps the configuration space
-Euclidean (nq = nv = 9, DESIGN.md "Frames and coordinates"), so collocation
-needs no Lie-group integration.
+Euclidean (nq = nv = 9, docs/model.md "Frames and coordinates"), so
+collocation needs no Lie-group integration.
 
 Everything geometric the rest of the package needs (hip placements, link
 lengths, foot pin height, masses) is *read back from the loaded model*: edit
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-DEFAULT_URDF = Path(__file__).resolve().parents[2] / "robot" / "tripod.urdf"
-GRAVITY_W = np.array([0.0, -9.81, 0.0])  # m/s², in the wall plane (DESIGN.md)
+DEFAULT_URDF = Path(__file__).resolve().parents[3] / "robot" / "tripod.urdf"
+GRAVITY_W = np.array([0.0, -9.81, 0.0])  # m/s², in the wall plane (docs/model.md)
 N_LEGS = 3
 NQ = 9
 BASE_DOF = 3
@@ -141,6 +141,11 @@ def load_robot(urdf_path: str | Path = DEFAULT_URDF) -> Robot:
     )
 
 
-def leg_joint_slice(leg_index: int) -> slice:
-    """Columns of leg `leg_index` (0-based) in the 6-vector of joint quantities."""
-    return slice(2 * leg_index, 2 * leg_index + 2)
+def joint_cols(leg: int) -> slice:
+    """Hip and knee of leg `leg` (1–3) in a 6-vector of joint quantities (τ, limits): hip1, knee1, hip2, …"""
+    return slice(2 * (leg - 1), 2 * leg)
+
+
+def joint_rows(leg: int) -> slice:
+    """Hip and knee of leg `leg` (1–3) in the 9-vector q, v or a (after the planar base x_b, y_b, θ_b)."""
+    return slice(BASE_DOF + 2 * (leg - 1), BASE_DOF + 2 * leg)

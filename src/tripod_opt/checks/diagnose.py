@@ -1,14 +1,14 @@
 """Infeasibility diagnosis: which constraint family, in which phase, when, by how much.
 
 When IPOPT cannot satisfy the gait OCP, the same problem is solved again in
-elastic form: each constraint family gets, in each phase, one slack s ≥ 0
-that relaxes all its rows there (lb − s ≤ row ≤ ub + s, rows in scaled
-units), with the penalty ρ Σ s. The optimum is the least uniform relaxation
-per family and phase — an exact penalty: for ρ above the multipliers, slack
-stays zero wherever the original problem is feasible. The (family, phase)
-pairs left with slack are the diagnosis. The dynamics rows stay exact (they
-are physics, not a requirement that could be given up); their amount is the worst physical
-violation of the elastic motion in that phase.
+elastic form (`Elastic`, a relaxation of `GaitOcp`'s rows): each constraint
+family gets, in each phase, one slack s ≥ 0 that relaxes all its rows there
+(lb − s ≤ row ≤ ub + s, rows in scaled units), with the penalty ρ Σ s. The
+optimum is the least uniform relaxation per family and phase — an exact
+penalty: for ρ above the multipliers, slack stays zero wherever the original
+problem is feasible. The (family, phase) pairs left with slack are the
+diagnosis. Families marked `hard` (the dynamics) stay exact: they are
+physics, not a requirement that could be given up.
 For the ZMP family the shortfall is also given in metres: the required margin
 minus the smallest margin of the elastic motion at the constraint points. It
 can be read against the baseline's ZMP figure.
@@ -16,15 +16,42 @@ can be read against the baseline's ZMP figure.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from tripod_opt.ocp import GaitOcp
-from tripod_opt.stability import zmp_on_support_line
+from tripod_opt.analysis.stability import zmp_on_support_line
+from tripod_opt.ocp.channels import sparse_dm
+from tripod_opt.ocp.constraints import ConstraintBlock, Zmp
+from tripod_opt.ocp.problem import GaitOcp, Rows, Variables
 
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
+ELASTIC_PENALTY = 1e3  # per unit of scaled slack, against an objective normalised to ≈ 1
+OBJECTIVE_WEIGHT = 1e-3  # what is left of the original objective in the elastic one
+
+
+@dataclass
+class Elastic:
+    """One slack per (block, phase): lb − s ≤ row ≤ ub + s, and ρ Σ s added to the objective."""
+
+    penalty: float = ELASTIC_PENALTY
+    slacks: list[tuple[ConstraintBlock, np.ndarray, ca.MX]] = field(default_factory=list)
+
+    def relax(self, block: ConstraintBlock, row: ca.MX, lower: np.ndarray, upper: np.ndarray,
+              variables: Variables, rows: Rows) -> None:
+        phases = np.unique(block.phase)
+        slack = variables.add(f"slack_{block.family}", (phases.size, 1), 0.0, np.inf, 0.0)
+        spread = sparse_dm((block.phase[:, None] == phases[None, :]).astype(float)) @ slack
+        rows.add(row + spread, lower, np.full(lower.size, np.inf))
+        rows.add(row - spread, np.full(upper.size, -np.inf), upper)
+        self.slacks.append((block, phases, slack))
+
+    def objective(self, f: ca.MX) -> ca.MX:
+        total = ca.MX(0)
+        for _, _, slack in self.slacks:
+            total = total + ca.sum1(slack)
+        return OBJECTIVE_WEIGHT * f + self.penalty * total
 
 
 @dataclass(frozen=True)
@@ -65,12 +92,13 @@ def _point_zmp_margins(ocp: GaitOcp, x: np.ndarray) -> dict[int, float]:
     """Smallest ZMP margin (m) at the constraint points of each swing phase: what the ZMP slack relaxes.
 
     Measured at the points, not on a finer grid: between the points an elastic motion may be anything
-    (DESIGN.md: a swing leg whipped round can satisfy the points while the ZMP leaves the line in between).
+    (docs/model.md "Numerical notes": a swing leg whipped round can satisfy the points while the ZMP
+    leaves the line in between).
     """
-    forces = np.array(ca.Function("point_forces", [ocp.x], [ocp.points.forces])(x))
+    (forces,) = ocp.values(x, ocp.points.forces)
     out = {}
     for phase in ocp.gait.swing_phases:
-        cols = np.flatnonzero(ocp.point_phase == phase.index)
+        cols = ocp.points.cols(phase.index)
         ia, ib = [leg - 1 for leg in phase.stance_legs]
         zmp = zmp_on_support_line(phase.footholds_start_m[ia], phase.footholds_start_m[ib],
                                   forces[2 * ia : 2 * ia + 2, cols].T, forces[2 * ib : 2 * ib + 2, cols].T)
@@ -81,14 +109,16 @@ def _point_zmp_margins(ocp: GaitOcp, x: np.ndarray) -> dict[int, float]:
 def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
     """Re-solve `ocp`'s problem elastically and report the rows that need slack, by family and phase."""
     progress("diagnosing: solving the elastic problem (every constraint family relaxed with a penalised slack)")
-    elastic = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge, elastic=True)
+    relaxation = Elastic()
+    elastic = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge, relaxation=relaxation,
+                      catalogue=tuple(type(f) for f in ocp.families))
     result = elastic.solve()
     found: dict[tuple[str, int], Shortfall] = {}
     values = dict(zip((id(b) for b in elastic.blocks), elastic.block_values(result.x)))
-    for block, phases, slack in elastic.slacks(result.x):
-        value = values[id(block)]
-        excess = np.maximum(block.lower - value, value - block.upper)  # physical, > 0 where violated
-        for phase, amount in zip(phases, slack):
+    slack_values = elastic.values(result.x, [s for _, _, s in relaxation.slacks]) if relaxation.slacks else []
+    for (block, phases, _), slack in zip(relaxation.slacks, slack_values):
+        excess = block.excess(values[id(block)])  # physical, > 0 where violated
+        for phase, amount in zip(phases, np.ravel(slack)):
             if amount <= SLACK_TOL:
                 continue
             rows = (block.phase == phase) & (excess > 0)
@@ -99,12 +129,12 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
             old = found.get(key)
             if old is None or entry.max_slack > old.max_slack:
                 found[key] = entry
-    if any(f == "zmp" for f, _ in found):
+    zmp_family = next((f for f in ocp.families if isinstance(f, Zmp)), None)
+    if zmp_family is not None and any(f == zmp_family.name for f, _ in found):
         margins = _point_zmp_margins(elastic, result.x)
-        required = ocp.cfg.stability.zmp_margin_m
         for (family, phase), entry in list(found.items()):
-            if family == "zmp":
+            if family == zmp_family.name:
                 found[(family, phase)] = Shortfall(**{**asdict(entry),
-                                                      "zmp_shortfall_m": required - margins[phase]})
+                                                      "zmp_shortfall_m": zmp_family.margin_m - margins[phase]})
     ordered = tuple(sorted(found.values(), key=lambda s: (s.phase, s.family)))
     return Diagnosis(status=result.status, shortfalls=ordered)

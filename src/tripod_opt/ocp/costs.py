@@ -1,0 +1,102 @@
+"""Cost terms of the gait OCP: named, weighted where they are assembled, valued after the solve.
+
+Each term's weight is the field of its name in `[ocp.weights]`; a term with
+weight 0 is left out. An integral term is evaluated with the transcription's
+quadrature weights w_m at the constraint points (composite Simpson); the
+peak term is an epigraph: a variable t with rows t ≥ |τ_j(t_m)|. Units are SI.
+
+- ``tau_sq``   ∫ Σ_j τ_j² dt                              [N² m² s]
+- ``energy``   ∫ Σ_j √((τ_j q̇_j)² + δ²) − δ dt           [J], δ smooths |·| at zero power
+- ``acc_reg``  ∫ Σ_i a_i² dt over all 9 coordinates       [(m or rad)² s⁻³] (docs/model.md "Numerical notes")
+- ``peak_tau`` t ≥ |τ_j(t_m)| for all joints and points   [N m]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar, Protocol
+
+import casadi as ca
+import numpy as np
+
+from tripod_opt.ocp.points import Points
+
+ENERGY_SMOOTHING_W = 1e-5
+PEAK_SCALE_NM = 0.01  # unit of the scaled epigraph variable and of its rows
+
+
+class AddVariable(Protocol):
+    def __call__(self, name: str, shape: tuple[int, int], lower, upper, init) -> ca.MX: ...
+
+
+@dataclass
+class CostRows:
+    """Rows lower ≤ expr ≤ upper (scaled) that a term adds to the NLP, e.g. its epigraph."""
+
+    expr: list = field(default_factory=list)
+    lower: list = field(default_factory=list)
+    upper: list = field(default_factory=list)
+
+
+class CostTerm:
+    """One named term of the objective; `build` returns its physical value (MX) and adds what it needs."""
+
+    name: ClassVar[str] = ""  # its weight under [ocp.weights]
+    unit: ClassVar[str] = ""
+
+    def build(self, pts: Points, quadrature: np.ndarray, add_variable: AddVariable, rows: CostRows) -> ca.MX:
+        raise NotImplementedError
+
+
+def _integral(integrand: ca.MX, w: np.ndarray) -> ca.MX:
+    """Σ_m w_m Σ_rows integrand[:, m]."""
+    return ca.sum2(ca.sum1(integrand) * ca.DM(w).T)
+
+
+class TauSq(CostTerm):
+    name = "tau_sq"
+    unit = "N² m² s"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        return _integral(pts.tau**2, quadrature)
+
+
+class Energy(CostTerm):
+    name = "energy"
+    unit = "J"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        power = pts.tau * pts.v[3:, :]
+        return _integral(ca.sqrt(power**2 + ENERGY_SMOOTHING_W**2) - ENERGY_SMOOTHING_W, quadrature)
+
+
+class AccReg(CostTerm):
+    name = "acc_reg"
+    unit = "(m or rad)² s⁻³"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        return _integral(pts.a**2, quadrature)
+
+
+@dataclass(frozen=True)
+class PeakTau(CostTerm):
+    """Epigraph of max_{j, m} |τ_j(t_m)|; the variable starts at the largest torque limit (feasible)."""
+
+    start_Nm: float
+
+    name: ClassVar[str] = "peak_tau"
+    unit: ClassVar[str] = "N m"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        peak = add_variable("peak_tau", (1, 1), 0.0, np.inf, self.start_Nm / PEAK_SCALE_NM) * PEAK_SCALE_NM
+        tau = pts.tau
+        rows.expr.append(ca.vec(ca.vertcat(peak - tau, peak + tau)) / PEAK_SCALE_NM)
+        n = 2 * int(tau.numel())
+        rows.lower.append(np.zeros(n))
+        rows.upper.append(np.full(n, np.inf))
+        return peak
+
+
+def cost_terms(tau_max_Nm: np.ndarray) -> tuple[CostTerm, ...]:
+    """Every term the config can weight, in the order the objective sums them."""
+    return (TauSq(), Energy(), AccReg(), PeakTau(float(np.max(tau_max_Nm))))

@@ -1,0 +1,394 @@
+"""The gait OCP: one cycle, direct collocation, dynamics from Pinocchio through the bridge.
+
+What is optimised (docs/optimisation.md has the equations):
+
+- the channels (`channels.py`): the trunk pose over the whole cycle when the
+  trunk is ``free`` (the paper's line when it is ``paper``), and the two
+  joint angles of each swing leg over its swing phase;
+- the stance legs are not variables: their angles are the closed-form IK of
+  their footholds (`motion.assembly`), so a stance foot cannot slip;
+- the contact forces λ of the stance feet at every constraint point.
+
+`GaitOcp` builds the NLP in four named steps — variables (channels and
+forces), points (the full motion and τ_full = rnea − Σ Jᵀλ from the bridge
+at the transcription's constraint points), constraints (collocation
+continuity and the enabled families of `constraints.py`, optionally
+transformed by a relaxation) and objective (the weighted terms of
+`costs.py`) — and solves it with IPOPT.
+
+Scaling (docs/model.md "Numerical notes"): decision variables are stored in
+units of 1 cm, 0.1 rad (trunk yaw), 1 rad (joints) and the robot's weight
+(forces); every constraint row is divided by its physical scale; the
+objective is divided by its value at the warm start.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import casadi as ca
+import numpy as np
+
+from tripod_opt.config import Config
+from tripod_opt.model.robot import BASE_DOF, Robot
+from tripod_opt.motion.assembly import assemble_phase, stack_rows
+from tripod_opt.motion.gait import Gait, Phase
+from tripod_opt.motion.trajectory import Trajectory, phase_labels
+from tripod_opt.ocp.bridge import PinocchioBridge
+from tripod_opt.ocp.channels import SWING_SCALE, TRUNK_SCALE, Channel, ChannelId, sparse_dm
+from tripod_opt.ocp.constraints import (
+    CATALOGUE,
+    ConstraintBlock,
+    ConstraintFamily,
+    build_families,
+    is_enabled,
+)
+from tripod_opt.ocp.costs import CostRows, cost_terms
+from tripod_opt.ocp.points import Points, TrunkEnds
+from tripod_opt.ocp.transcription import Scheme, Transcription
+from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, from_baseline
+
+DEFAULT_IPOPT = {
+    "max_iter": 1000,
+    "tol": 1e-8,
+    "acceptable_tol": 1e-6,
+    "print_level": 5,
+    "print_frequency_iter": 10,
+    "sb": "yes",
+    "mu_strategy": "adaptive",
+}
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass
+class Variables:
+    """Decision variables as named scaled matrices, collected in order."""
+
+    syms: list = field(default_factory=list)
+    lower: list = field(default_factory=list)
+    upper: list = field(default_factory=list)
+    init: list = field(default_factory=list)
+
+    def add(self, name: str, shape: tuple[int, int], lower, upper, init) -> ca.MX:
+        sym = ca.MX.sym(name, *shape)
+        for store, value in ((self.lower, lower), (self.upper, upper), (self.init, init)):
+            store.append(np.broadcast_to(np.asarray(value, dtype=float), shape).ravel(order="F"))
+        self.syms.append(sym)
+        return sym
+
+    def vector(self) -> ca.MX:
+        return ca.vertcat(*[ca.vec(s) for s in self.syms])
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return np.concatenate(self.lower), np.concatenate(self.upper), np.concatenate(self.init)
+
+
+@dataclass
+class Rows:
+    """Constraint rows (scaled) and their bounds, collected in order."""
+
+    expr: list = field(default_factory=list)
+    lower: list = field(default_factory=list)
+    upper: list = field(default_factory=list)
+
+    def add(self, expr, lower, upper) -> None:
+        self.expr.append(expr)
+        self.lower.append(np.asarray(lower, dtype=float))
+        self.upper.append(np.asarray(upper, dtype=float))
+
+
+class Relaxation(Protocol):
+    """Turns a block's scaled rows into relaxed rows (elastic diagnosis); `objective` then adds its penalty."""
+
+    def relax(self, block: ConstraintBlock, row: ca.MX, lower: np.ndarray, upper: np.ndarray,
+              variables: Variables, rows: Rows) -> None: ...
+
+    def objective(self, f: ca.MX) -> ca.MX: ...
+
+
+@dataclass(frozen=True)
+class OcpResult:
+    status: str
+    success: bool
+    iterations: int
+    solve_time_s: float
+    bridge_time_s: float
+    cost_terms: dict[str, float]
+    objective: float
+    x: np.ndarray  # scaled optimal decision vector
+    worst_violation: dict[str, float]  # per family: max physical violation at the constraint points
+    start: str
+
+
+class GaitOcp:
+    """The NLP of `gait` from `cfg.ocp`; `solve()` runs IPOPT; `trajectory()` resamples a solution.
+
+    `relaxation` (the elastic diagnosis) transforms every row of the families
+    that are not `hard`. `catalogue` lists the constraint-family classes
+    (default: `constraints.CATALOGUE`); each enabled one in `[ocp.constraints]`
+    is imposed.
+    """
+
+    def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
+                 relaxation: Relaxation | None = None,
+                 catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE):
+        self.robot, self.gait, self.cfg = robot, gait, cfg
+        self.relaxation = relaxation
+        self.transcription = Transcription(Scheme(cfg.ocp.scheme), cfg.ocp.nodes_per_phase,
+                                           cfg.ocp.points_per_interval)
+        self.families = build_families(cfg, robot, gait, catalogue)
+        self.enabled = tuple(f for f in self.families if is_enabled(cfg, f))
+        self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
+        self.free_trunk = cfg.ocp.trunk.mode == "free"
+        self.grid = self.transcription.points(gait)
+        self.guess = self._initial_guess()
+        variables, rows = Variables(), Rows()
+        self.channels = self._add_channels(variables)
+        self.points = self._add_points(variables)
+        self.blocks = self._add_constraints(variables, rows)
+        objective = self._add_objective(variables, rows)
+        self._finish(variables, rows, objective)
+
+    # --- step 0: the warm start ------------------------------------------------------------
+
+    def _channel_specs(self) -> dict[ChannelId, ChannelSpec]:
+        specs = {}
+        if self.free_trunk:
+            specs[ChannelId()] = ChannelSpec(self.transcription.trunk_grid(self.gait), slice(0, BASE_DOF), False)
+        for phase in self.gait.swing_phases:
+            cid = ChannelId(phase.index)
+            specs[cid] = ChannelSpec(self.transcription.phase_grid(phase), cid.rows(self.gait), True)
+        return specs
+
+    def _initial_guess(self) -> InitialGuess:
+        return from_baseline(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,
+                             self._channel_specs(), self.grid)
+
+    # --- step 1: variables -----------------------------------------------------------------
+
+    def _channel_bounds(self, spec: ChannelSpec) -> tuple[np.ndarray, np.ndarray]:
+        """Node bounds of a channel from the boxes of the enabled families on its coordinates (± inf elsewhere)."""
+        nz = spec.rows.stop - spec.rows.start
+        nodes = spec.grid.node_times
+        bounds = {"q": [np.full((nz, nodes.size), -np.inf), np.full((nz, nodes.size), np.inf)],
+                  "v": [np.full((nz, nodes.size), -np.inf), np.full((nz, nodes.size), np.inf)]}
+        present = set()
+        for family in self.enabled:
+            for box in family.boxes():
+                for k, coord in enumerate(box.coords):
+                    if spec.rows.start <= coord < spec.rows.stop:
+                        lo, hi = box.bounds_at(nodes, k)
+                        bounds[box.quantity][0][coord - spec.rows.start] = lo
+                        bounds[box.quantity][1][coord - spec.rows.start] = hi
+                        present.add(box.quantity)
+        return spec.grid.node_bounds(tuple(bounds["q"]) if "q" in present else None,
+                                     tuple(bounds["v"]) if "v" in present else None, nz)
+
+    def _add_channels(self, variables: Variables) -> dict[ChannelId, Channel]:
+        channels = {}
+        for cid, spec in self._channel_specs().items():
+            scale = TRUNK_SCALE if cid.is_trunk else SWING_SCALE
+            lo, hi = self._channel_bounds(spec)
+            sym = variables.add(str(cid), lo.shape, lo / scale[:, None], hi / scale[:, None],
+                                self.guess.channels[cid] / scale[:, None])
+            channels[cid] = Channel(cid, spec.grid, spec.rows, scale, sym)
+        return channels
+
+    # --- step 2: the motion at the constraint points ---------------------------------------
+
+    def _assemble_function(self, phase: Phase) -> ca.Function:
+        """SX map (trunk pose/rate/acc, swing q/v/a) → full (q, v, a) of one point, stance legs by IK."""
+        trunk = [ca.SX.sym(n, 3) for n in ("pose", "pose_d", "pose_dd")]
+        swing = [ca.SX.sym(n, 2) for n in ("swing_q", "swing_v", "swing_a")]
+        q, v, a = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch,
+                                 tuple(ca.vertsplit(x) for x in trunk),
+                                 tuple(ca.vertsplit(x) for x in swing) if phase.is_swing else None)
+        return ca.Function(f"assemble_phase{phase.index}", [*trunk, *swing],
+                           [ca.vertcat(*q), ca.vertcat(*v), ca.vertcat(*a)])
+
+    def _trunk_at(self, times: np.ndarray) -> tuple:
+        if self.free_trunk:
+            return self.channels[ChannelId()].at(times)
+        return tuple(ca.DM(x.T) for x in self.gait.paper_trunk_path(times))
+
+    def _add_points(self, variables: Variables) -> Points:
+        weight = self.robot.weight_N
+        q_cols, v_cols, a_cols, f_cols = [], [], [], []
+        for phase in self.gait.phases:
+            cols = self.grid.cols(phase.index)
+            times, m = self.grid.t[cols], cols.size
+            pose, pose_d, pose_dd = self._trunk_at(times)
+            if phase.is_swing:
+                sq, sv, sa = self.channels[ChannelId(phase.index)].at(times)
+            else:
+                sq = sv = sa = ca.DM.zeros(2, m)
+            q, v, a = self._assemble_function(phase).map(m)(pose, pose_d, pose_dd, sq, sv, sa)
+            q_cols.append(q)
+            v_cols.append(v)
+            a_cols.append(a)
+            feet = []
+            for i in range(3):
+                if phase.swing_leg == i + 1:
+                    feet.append(ca.DM.zeros(2, m))
+                    continue
+                init = self.guess.forces[cols, i, :].T / weight
+                lam = variables.add(f"force_phase{phase.index}_foot{i + 1}", (2, m), -np.inf, np.inf, init)
+                feet.append(weight * lam)
+            f_cols.append(ca.vertcat(*feet))
+        q, v, a, forces = (ca.hcat(c) for c in (q_cols, v_cols, a_cols, f_cols))
+        tau_full = self.bridge.inverse_dynamics(self.grid.size)(q, v, a, forces)
+        phase_of = self.grid.phase
+        ends = self._trunk_at(np.array([0.0, self.gait.cycle_s]))
+        return Points(
+            t=self.grid.t, phase=phase_of,
+            swing_leg=np.array([self.gait.phases[p].swing_leg for p in phase_of]),
+            footholds=np.stack([self.gait.phases[p].footholds_end_m for p in phase_of]),
+            q=q, v=v, a=a, tau_full=tau_full, forces=forces,
+            ends=TrunkEnds(ends[0][:, 0], ends[1][:, 0], ends[0][:, 1], ends[1][:, 1]),
+        )
+
+    def node_variable_mask(self) -> np.ndarray:
+        """(M, 9) bool: the coordinate is a channel's node variable at the point (its bound is a simple bound)."""
+        mask = np.zeros((self.grid.size, 9), dtype=bool)
+        for cid, ch in self.channels.items():
+            in_span = np.ones(self.grid.size, bool) if cid.is_trunk else self.grid.phase == cid.phase
+            mask[np.ix_(in_span & self.grid.on_node, np.arange(ch.rows.start, ch.rows.stop))] = True
+        return mask
+
+    # --- step 3: constraints ---------------------------------------------------------------
+
+    def _add_constraints(self, variables: Variables, rows: Rows) -> list[ConstraintBlock]:
+        for ch in self.channels.values():  # collocation continuity: the defects of the scheme
+            for d in ch.grid.continuity():
+                n = d.shape[1] * ch.scale.size
+                rows.add(ca.vec(ch.sym @ sparse_dm(d)), np.zeros(n), np.zeros(n))
+        skip = self.node_variable_mask()
+        blocks = []
+        for family in self.enabled:
+            for block in family.all_blocks(self.points, skip):
+                blocks.append(block)
+                row = block.expr / ca.DM(block.scale)
+                lo, hi = block.lower / block.scale, block.upper / block.scale
+                if self.relaxation is None or family.hard:
+                    rows.add(row, lo, hi)
+                else:
+                    self.relaxation.relax(block, row, lo, hi, variables, rows)
+        return blocks
+
+    # --- step 4: objective -----------------------------------------------------------------
+
+    def _add_objective(self, variables: Variables, rows: Rows) -> ca.MX:
+        weights = self.cfg.ocp.weights
+        extra = CostRows()
+        self.terms: dict[str, ca.MX] = {}
+        for term in cost_terms(self.robot.tau_max):
+            if getattr(weights, term.name) > 0:
+                self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
+        for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
+            rows.add(expr, lo, hi)
+        return sum((getattr(weights, name) * term for name, term in self.terms.items()), ca.MX(0))
+
+    def _finish(self, variables: Variables, rows: Rows, objective: ca.MX) -> None:
+        self.x = variables.vector()
+        self.lbx, self.ubx, self.x0 = variables.arrays()
+        self.g = ca.vertcat(*rows.expr)
+        self.lbg, self.ubg = np.concatenate(rows.lower), np.concatenate(rows.upper)
+        self._terms_fn = ca.Function("terms", [self.x], [ca.vertcat(*self.terms.values())])
+        scale_f = float(ca.Function("f0", [self.x], [objective])(self.x0))
+        self.objective_scale = 1.0 / scale_f if scale_f > 0 else 1.0
+        self.f = objective * self.objective_scale
+        if self.relaxation is not None:
+            self.f = self.relaxation.objective(self.f)
+        self._blocks_fn = ca.Function("blocks", [self.x], [b.expr for b in self.blocks]) if self.blocks else None
+
+    # --- solving ----------------------------------------------------------------------------
+
+    def ipopt_options(self) -> dict:
+        opts = dict(DEFAULT_IPOPT)
+        if self.cfg.ocp.hessian == "limited-memory":
+            opts["hessian_approximation"] = "limited-memory"
+        opts.update(self.cfg.ocp.ipopt)
+        return opts
+
+    def solve(self) -> OcpResult:
+        options = self.ipopt_options()
+        solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "f": self.f, "g": self.g},
+                           {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0})
+        self.bridge.stats.reset()
+        start = time.perf_counter()
+        sol = solver(x0=self.x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        elapsed = time.perf_counter() - start
+        stats = solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        x = np.array(sol["x"]).ravel()
+        return OcpResult(
+            status=status,
+            success=status in SUCCESS,
+            iterations=int(stats.get("iter_count", -1)),
+            solve_time_s=elapsed,
+            bridge_time_s=self.bridge.stats.total_seconds,
+            cost_terms=self.cost_terms(x),
+            objective=float(sol["f"]),
+            x=x,
+            worst_violation=self.violations(x),
+            start=self.guess.source,
+        )
+
+    def cost_terms(self, x: np.ndarray) -> dict[str, float]:
+        values = np.array(self._terms_fn(x)).ravel()
+        return {name: float(v) for name, v in zip(self.terms, values)}
+
+    def block_values(self, x: np.ndarray) -> list[np.ndarray]:
+        if self._blocks_fn is None:
+            return []
+        out = self._blocks_fn(x)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        return [np.array(v).ravel() for v in out]
+
+    def violations(self, x: np.ndarray) -> dict[str, float]:
+        """Largest physical bound violation per family at the constraint points (0 when satisfied)."""
+        worst: dict[str, float] = {}
+        for block, value in zip(self.blocks, self.block_values(x)):
+            worst[block.family] = max(worst.get(block.family, 0.0), float(np.max(block.excess(value), initial=0.0)),
+                                      0.0)
+        return worst
+
+    def values(self, x: np.ndarray, expr: ca.MX | list[ca.MX]) -> list[np.ndarray]:
+        """Numeric values of expressions of the decision vector at x."""
+        exprs = expr if isinstance(expr, list) else [expr]
+        out = ca.Function("values", [self.x], exprs)(x)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        return [np.array(v) for v in out]
+
+    # --- the solution as a trajectory -------------------------------------------------------
+
+    def channel_values(self, x: np.ndarray) -> dict[ChannelId, np.ndarray]:
+        """Physical (nz, n_cols) matrix of every channel at the decision vector x."""
+        return dict(zip(self.channels, self.values(x, [ch.phys for ch in self.channels.values()])))
+
+    def trajectory(self, x: np.ndarray, t: np.ndarray) -> Trajectory:
+        """The motion at times t, interpolated exactly as the transcription defines it."""
+        t = np.asarray(t, float)
+        values = self.channel_values(x)
+        phase_idx, swing, footholds = phase_labels(self.gait, t)
+        if self.free_trunk:
+            coeffs = self.channels[ChannelId()].grid.coefficients(t)
+            trunk = [values[ChannelId()] @ c for c in coeffs]  # (3, K) each
+        else:
+            trunk = [x.T for x in self.gait.paper_trunk_path(t)]
+        q, v, a = (np.zeros((t.size, 9)) for _ in range(3))
+        for phase in self.gait.phases:
+            rows = np.flatnonzero(phase_idx == phase.index)
+            if rows.size == 0:
+                continue
+            swing_part = None
+            if phase.is_swing:
+                cid = ChannelId(phase.index)
+                swing_part = tuple(tuple(values[cid] @ c) for c in self.channels[cid].grid.coefficients(t[rows]))
+            parts = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch,
+                                   tuple(tuple(x[:, rows]) for x in trunk), swing_part)
+            for out, part in zip((q, v, a), parts):
+                out[rows] = stack_rows(part, rows.size)
+        return Trajectory(t=t, q=q, v=v, a=a, phase=phase_idx, swing_leg=swing, footholds=footholds)

@@ -1,0 +1,73 @@
+"""Initial guesses of the gait OCP, in physical units (the problem scales them).
+
+`from_baseline`: the paper's gait (LSPB swing, straight trunk) on the OCP's
+own schedule, read at the channels' knots, with the contact forces that
+balance it (least Σ τ², `analysis.dynamics`) at the constraint points. The
+last point of a phase ends at a switch: there the swing leg's own
+(left-sided) values are taken, so the guess is continuous within each channel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.model.robot import Robot
+from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.trajectory import Trajectory
+from tripod_opt.ocp.transcription import ChannelGrid, PointGrid
+
+LEFT_S = 1e-9  # a left-sided sample is taken this much before the switch
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    """What the guess needs to know of a channel: its grid, which coordinates it holds, its last phase."""
+
+    grid: ChannelGrid
+    rows: slice  # rows of the 9-vector
+    ends_at_touch_down: bool  # a swing channel: its last node is the swing leg's own touch-down
+
+
+@dataclass(frozen=True)
+class InitialGuess:
+    channels: dict  # channel id → (nz, n_cols) physical values
+    forces: np.ndarray  # (M, 3, 2) N at the constraint points
+    source: str  # what the guess is, for the run's record
+
+
+def _baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fraction: float, times: np.ndarray,
+              left: bool) -> Trajectory:
+    t = np.clip(times - (LEFT_S if left else 0.0), 0.0, gait.cycle_s)
+    return baseline_trajectory(robot, gait, knee_branch, blend_fraction, t=t)
+
+
+def from_baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fraction: float,
+                  channels: Mapping[object, ChannelSpec], points: PointGrid) -> InitialGuess:
+    """The baseline of `gait`'s own schedule at the channels' knots and at the constraint points."""
+
+    def motion(times: np.ndarray, left: bool = False) -> Trajectory:
+        return _baseline(robot, gait, knee_branch, blend_fraction, times, left)
+
+    values = {}
+    for cid, spec in channels.items():
+        nodes, inner = spec.grid.knot_times()
+        at_nodes = motion(nodes)
+        if spec.ends_at_touch_down:
+            end = motion(nodes[-1:], left=True)
+            for name in ("q", "v", "a"):
+                getattr(at_nodes, name)[-1] = getattr(end, name)[0]
+        a_inner = motion(inner).a[:, spec.rows].T if inner.size else np.zeros((spec.rows.stop - spec.rows.start, 0))
+        values[cid] = spec.grid.from_knots(at_nodes.q[:, spec.rows].T, at_nodes.v[:, spec.rows].T,
+                                           at_nodes.a[:, spec.rows].T, a_inner)
+    forces = np.zeros((points.size, 3, 2))
+    for phase in gait.phases:
+        cols = points.cols(phase.index)
+        phase_forces = analyse_torques(robot, motion(points.t[cols])).contact_forces
+        phase_forces[-1] = analyse_torques(robot, motion(points.t[cols][-1:], left=True)).contact_forces[0]
+        forces[cols] = phase_forces
+    return InitialGuess(values, forces, "baseline")
