@@ -6,7 +6,7 @@
      The trunk is a uniform equilateral-triangle plate of side a: Izz = m a^2 / 12, Ixx = Iyy = Izz / 2.
      Joint limits:
        hip   |q| <= pi/2: the hips sit at the midpoints of the trunk edges, so this keeps the thigh
-             outside the trunk (DESIGN.md, Reachability).
+             outside the trunk (docs/model.md, Reachability).
        knee  |q| <= 2.9 rad: mechanical stop short of folding the shank onto the thigh; the reach
              annulus of the optimiser keeps the knee on its IK branch.
        velocity 10.47 rad/s and effort 0.18 N m: an SG90-class micro servo (0.1 s per 60 deg,

@@ -1,4 +1,4 @@
-"""The paper's baseline gait (DESIGN.md "Baseline"), checked with Pinocchio forward kinematics."""
+"""The paper's baseline gait (docs/model.md "Gait"), checked with Pinocchio forward kinematics."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from tripod_opt.analysis.dynamics import foot_positions
 from tripod_opt.config import GaitConfig, PhaseConfig
 from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics
-from tripod_opt.model.robot import load_robot
+from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds, stance_ik
 from tripod_opt.motion.gait import build_gait
 
@@ -80,8 +80,8 @@ def test_swing_foot_starts_and_ends_on_the_footholds(phase):
     np.testing.assert_allclose(_feet(tr.q[0])[i], phase.footholds_start_m[i], atol=1e-9)
     np.testing.assert_allclose(_feet(tr.q[1])[i], phase.footholds_end_m[i], atol=1e-9)
     # joint-space LSPB from rest to rest: the swing joints are at rest at both ends, so the swing
-    # foot leaves and lands with the trunk's velocity (DESIGN.md: kept on purpose)
-    np.testing.assert_allclose(tr.v[:, 3 + 2 * i : 5 + 2 * i], 0.0, atol=1e-9)
+    # foot leaves and lands with the trunk's velocity (docs/model.md: kept on purpose)
+    np.testing.assert_allclose(tr.v[:, joint_rows(i + 1)], 0.0, atol=1e-9)
     model, data = ROBOT.model, ROBOT.model.createData()
     for k in range(2):
         pin.forwardKinematics(model, data, tr.q[k], tr.v[k])
@@ -94,7 +94,7 @@ def test_swing_foot_starts_and_ends_on_the_footholds(phase):
 def test_observation_i_swing_accelerations(traj, phase):
     """Paper observation (i): swing-joint accelerations constant in the first and last quarter, zero between."""
     i = phase.swing_leg - 1
-    cols = slice(3 + 2 * i, 5 + 2 * i)
+    cols = joint_rows(i + 1)
     T, tb = phase.duration_s, phase.duration_s / 4
     q0 = inverse_kinematics(ROBOT.legs[i], GAIT.paper_trunk(phase.start_s)[0], phase.footholds_start_m[i],
                             BRANCH[i], i + 1)

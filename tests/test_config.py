@@ -30,7 +30,7 @@ def test_defaults_are_the_paper_values():
     assert cfg.output.dt_s == 0.01
     assert cfg.robot.urdf == "" and cfg.urdf_path() is None
     assert cfg.robot.knee_branch == (-1, 1, 1)
-    assert cfg.ocp.weights.acc_reg == 1e-6  # DESIGN.md numerical notes
+    assert cfg.ocp.weights.acc_reg == 1e-6  # docs/model.md numerical notes
 
 
 @pytest.mark.parametrize("table,field", [

@@ -15,6 +15,10 @@ limits), never from the block expressions themselves.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import ClassVar
+
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -24,21 +28,28 @@ from problems import (
     block_values,
     build,
     channel_indices,
+    config,
     cubic_swing_x,
     excess,
     family_named,
     point_forces,
     point_trajectory,
     set_forces,
+    transfer_schedule,
     zmp_row_margin_m,
 )
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.metrics import analyse_gait, zmp_min_margin_by_phase
 from tripod_opt.analysis.stability import zmp_on_support_line
+from tripod_opt.checks.diagnose import diagnose
+from tripod_opt.checks.verify import verify_solution
+from tripod_opt.config import ConstraintsConfig
 from tripod_opt.model.robot import BASE_DOF, joint_rows
 from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.channels import ChannelId
-from tripod_opt.ocp.constraints import CATALOGUE
+from tripod_opt.ocp.constraints import CATALOGUE, ConstraintFamily, make_block
+from tripod_opt.ocp.problem import GaitOcp
 
 STRIDE_SPEED = 0.03 / 6.0  # Δy / T: the baseline swing foot's velocity at lift-off
 TOL = 1e-9
@@ -349,3 +360,75 @@ def test_each_family_can_be_switched_off(family):
     assert family not in families
     assert families == FAMILY_NAMES - {"stance", family}
     assert family not in ocp.violations(ocp.x0)
+
+
+# --- a new family: one class and one config entry ---------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class TrunkWindow(ConstraintFamily):
+    """Test-only: during the swing of `leg` the trunk centre stays at lower_m ≤ x_b ≤ upper_m."""
+
+    gait: object
+    leg: int
+    lower_m: float
+    upper_m: float
+
+    name: ClassVar[str] = "trunk_window"
+    unit: ClassVar[str] = "m"
+
+    @classmethod
+    def from_config(cls, cfg, robot, gait):
+        return cls(gait, 3, 0.0, 0.03)
+
+    def blocks(self, pts):
+        phase = next(p for p in self.gait.swing_phases if p.swing_leg == self.leg)
+        cols = pts.cols(phase.index)
+        x = pts.q[0:1, cols]  # two one-sided rows, so that an empty window is still a well-posed NLP
+        return [make_block(self.name, f"trunk x in the swing of leg {self.leg}", pts, cols, ca.vertcat(x, x),
+                           [self.lower_m, -np.inf], [np.inf, self.upper_m], 0.01)]
+
+
+class EmptyTrunkWindow(TrunkWindow):
+    """The same family with lower > upper: infeasible whatever the rest of the problem does."""
+
+    @classmethod
+    def from_config(cls, cfg, robot, gait):
+        return cls(gait, 3, 0.02, 0.01)
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstraintsWithWindow(ConstraintsConfig):
+    trunk_window: bool = True  # the family's one config entry
+
+
+def _with_window(cfg, on: bool = True):
+    return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, constraints=ConstraintsWithWindow(
+        **dataclasses.asdict(cfg.ocp.constraints), trunk_window=on)))
+
+
+def test_a_new_family_is_enforced_verified_and_diagnosed():
+    """The headline's free-trunk schedule (4 nodes) moves the trunk to x ≈ −21 mm in the swing of leg 3;
+    a family asking x ≥ 0 there is imposed by the OCP, checked by the verification and named by the
+    diagnosis when it cannot hold — with no code outside its class."""
+    base = config(nodes=4, trunk="free", margin=0.005, phases=transfer_schedule())
+    gait = build_gait(base.gait)
+    catalogue = (*CATALOGUE, TrunkWindow)
+    free = GaitOcp(ROBOT, gait, _with_window(base, on=False), catalogue=catalogue)
+    free_x = free.solve().x
+    off = verify_solution(free, free_x)["trunk_window"]
+    assert not off.enforced and off.violation > 0.015  # checked even when switched off: x ≈ −21 mm
+    ocp = GaitOcp(ROBOT, gait, _with_window(base), catalogue=catalogue)
+    result = ocp.solve()
+    assert result.success
+    assert result.worst_violation["trunk_window"] <= 1e-9
+    on = verify_solution(ocp, result.x)["trunk_window"]
+    assert on.enforced and on.violation <= 1e-5 and on.unit == "m"  # between the points too (no buffer)
+    assert ocp.gait.phases[on.phase].swing_leg == 3
+
+    infeasible = GaitOcp(ROBOT, gait, _with_window(base), catalogue=(*CATALOGUE, EmptyTrunkWindow))
+    assert not infeasible.solve().success
+    diagnosis = diagnose(infeasible, progress=lambda _m: None)
+    (short,) = diagnosis.shortfalls
+    assert short.family == "trunk_window" and gait.phases[short.phase].swing_leg == 3
+    assert short.max_slack == pytest.approx(0.005, rel=1e-3)  # half the empty window's width, in metres

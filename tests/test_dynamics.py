@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 
 from tripod_opt.analysis.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
 from tripod_opt.config import GaitConfig
-from tripod_opt.model.robot import load_robot
+from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.motion.trajectory import Trajectory
@@ -81,7 +81,7 @@ def test_rnea_of_one_leg_on_a_fixed_base_equals_paper_eq_6_7(pose, q, v, a):
         k = slice(2 * i, 2 * i + 2)
         phi1 = pose[2] + leg.hip_angle_rad + q[2 * i]
         expected = two_link_textbook(0.002, 0.012, 0.04, 0.06, phi1, q[2 * i + 1], *v[k], *a[k])
-        np.testing.assert_allclose(tau[3 + 2 * i : 5 + 2 * i], expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(tau[joint_rows(i + 1)], expected, rtol=0, atol=1e-12)
 
 
 @SETTINGS
@@ -93,7 +93,7 @@ def test_leg_rows_do_not_depend_on_the_other_legs(q, v, a, v_other, a_other):
         v2, a2 = v_other.copy(), a_other.copy()
         v2[2 * i : 2 * i + 2], a2[2 * i : 2 * i + 2] = v[2 * i : 2 * i + 2], a[2 * i : 2 * i + 2]
         tau2 = _fixed_base_rnea(pose, q, v2, a2)
-        np.testing.assert_allclose(tau2[3 + 2 * i : 5 + 2 * i], tau[3 + 2 * i : 5 + 2 * i], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(tau2[joint_rows(i + 1)], tau[joint_rows(i + 1)], rtol=0, atol=1e-13)
 
 
 def test_paper_printed_gravity_term_is_a_typo():

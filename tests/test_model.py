@@ -1,4 +1,4 @@
-"""The loaded robot equals the DESIGN.md table, and a second URDF parser agrees with Pinocchio."""
+"""The loaded robot equals the table of docs/model.md, and a second URDF parser agrees with Pinocchio."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import yourdfpy
 
 from tripod_opt.model.robot import load_robot
 
-# DESIGN.md "The paper's robot (defaults)", typed in independently of the URDF.
+# docs/model.md "The paper's robot", typed in independently of the URDF.
 A_SIDE = 0.12
 M_TRUNK = 0.075
 L1, M1 = 0.04, 0.002
@@ -93,7 +93,7 @@ def test_leg_geometry(robot):
         hip = model.jointPlacements[model.getJointId(f"hip_{i}")]
         np.testing.assert_allclose(hip.translation, [HIP_RADIUS * math.cos(angle), HIP_RADIUS * math.sin(angle), 0.0],
                                    atol=TOL)
-        # the hip frame's x axis is the radial direction θ1ⁱ (hip angle zero = radial, DESIGN.md)
+        # the hip frame's x axis is the radial direction θ1ⁱ (hip angle zero = radial, docs/model.md)
         np.testing.assert_allclose(hip.rotation, pin.utils.rotate("z", angle), atol=TOL)
         knee = model.jointPlacements[model.getJointId(f"knee_{i}")]
         np.testing.assert_allclose(knee.translation, [L1, 0.0, 0.0], atol=1e-15)
@@ -124,7 +124,7 @@ def test_limits_present_on_every_revolute_joint(robot, urdf):
         assert j.limit.velocity is not None and j.limit.velocity > 0, j.name
         assert j.limit.effort is not None and j.limit.effort > 0, j.name
         np.testing.assert_array_equal(np.asarray(j.axis, float), [0.0, 0.0, 1.0])
-    # the hip limit keeps the thigh outside the trunk (DESIGN.md, Reachability)
+    # the hip limit keeps the thigh outside the trunk (docs/model.md, Reachability)
     for k in range(3):
         assert robot.q_lower[2 * k] == pytest.approx(-math.pi / 2)
         assert robot.q_upper[2 * k] == pytest.approx(math.pi / 2)

@@ -10,7 +10,7 @@ from problems import ROBOT, TRUNK, build, point_forces, point_trajectory, transf
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
 from tripod_opt.model.kinematics import foot_rates_core
-from tripod_opt.model.robot import BASE_DOF
+from tripod_opt.model.robot import BASE_DOF, joint_rows
 from tripod_opt.motion.baseline import baseline_trajectory
 
 NODES = 4
@@ -114,7 +114,7 @@ def test_swing_feet_land_at_rest_on_the_new_footholds(solved):
         feet = analyse_torques(ROBOT, traj).foot_positions_m[:, i]
         np.testing.assert_allclose(feet[0], phase.footholds_start_m[i], atol=1e-6)
         np.testing.assert_allclose(feet[1], phase.footholds_end_m[i], atol=1e-6)
-        j = BASE_DOF + 2 * i
+        j = joint_rows(i + 1).start
         for k in range(2):
             q, v, a = traj.q[k], traj.v[k], traj.a[k]
             vel, _ = foot_rates_core(ROBOT.legs[i], q[:3], v[:3], a[:3], q[j], q[j + 1], v[j], v[j + 1], a[j],

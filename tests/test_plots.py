@@ -14,7 +14,7 @@ from PIL import Image
 from tripod_opt.analysis.metrics import analyse_gait
 from tripod_opt.config import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.kinematics import foot_position, hip_position
-from tripod_opt.model.robot import load_robot
+from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.outputs.animation import frame_indices, write_animation
@@ -88,7 +88,7 @@ def test_stick_figure_matches_kinematics(robot, runs):
         fig = stick_figure(robot, q)
         pose = q[:3]
         for i, leg in enumerate(robot.legs):
-            q_leg = q[3 + 2 * i : 5 + 2 * i]
+            q_leg = q[joint_rows(i + 1)]
             np.testing.assert_allclose(fig.hips_m[i], hip_position(leg, pose), atol=1e-12)
             np.testing.assert_allclose(fig.feet_m[i], foot_position(leg, pose, q_leg), atol=1e-12)
             assert np.linalg.norm(fig.knees_m[i] - fig.hips_m[i]) == pytest.approx(leg.thigh_m, abs=1e-12)

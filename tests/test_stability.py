@@ -1,4 +1,4 @@
-"""ZMP on the support line (DESIGN.md) against hand cases, symmetry and the classical ZMP formula.
+"""ZMP on the support line (docs/model.md) against hand cases, symmetry and the classical ZMP formula.
 
 Classical ZMP on a horizontal support line y = y0, derived from the moment balance about the
 point P = (x, y0): the rate of angular momentum about the fixed point P equals the moment of the
@@ -32,7 +32,7 @@ from tripod_opt.analysis.dynamics import analyse_torques, foot_jacobians, foot_p
 from tripod_opt.analysis.stability import trajectory_zmp, zmp_on_support_line
 from tripod_opt.config import GaitConfig
 from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics, leg_rates
-from tripod_opt.model.robot import load_robot
+from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.motion.trajectory import Trajectory
@@ -161,7 +161,7 @@ def test_symmetric_static_case_gives_half(x_foot, y_foot, y_trunk):
     q = np.zeros(9)
     q[:3] = pose
     for i in (0, 1):
-        q[3 + 2 * i : 5 + 2 * i] = inverse_kinematics(ROBOT.legs[i], pose, feet[i], BRANCH[i], i + 1)
+        q[joint_rows(i + 1)] = inverse_kinematics(ROBOT.legs[i], pose, feet[i], BRANCH[i], i + 1)
     np.testing.assert_allclose(q[3:5], -q[5:7], atol=1e-12)  # the two stance legs are mirror images
     q[7:9] = (0.0, 0.0)
     traj = Trajectory(t=np.zeros(1), q=q[None], v=np.zeros((1, 9)), a=np.zeros((1, 9)), phase=np.zeros(1, int),
@@ -202,7 +202,7 @@ def _moving_state(pose, pose_d, pose_dd, x_feet, y0, q3, v3, a3):
     q, v, a = np.zeros(9), np.zeros(9), np.zeros(9)
     q[:3], v[:3], a[:3] = pose, pose_d, pose_dd
     for i in (0, 1):
-        cols = slice(3 + 2 * i, 5 + 2 * i)
+        cols = joint_rows(i + 1)
         q[cols] = inverse_kinematics(ROBOT.legs[i], pose, feet[i], BRANCH[i], i + 1)
         rates = leg_rates(ROBOT.legs[i], pose, pose_d, pose_dd, q[cols])
         v[cols], a[cols] = rates.qd, rates.qdd

@@ -1,7 +1,7 @@
 """Experiment configuration: TOML → frozen dataclasses, validated before any work.
 
 Every section is a frozen dataclass whose defaults are the paper's study
-(DESIGN.md). Unknown keys, wrong types and out-of-range values raise
+(docs/model.md). Unknown keys, wrong types and out-of-range values raise
 `ConfigError` with the dotted name of the field and the reason, so the CLI can
 stop with one line before anything is computed or written.
 """
@@ -110,7 +110,7 @@ class WeightsConfig:
     tau_sq: float = 1.0  # ∫ Σ τ² dt        [N² m² s]
     peak_tau: float = 0.0  # max |τ| (epigraph) [N m]
     energy: float = 0.0  # ∫ Σ |τ q̇| dt (smoothed) [J]
-    acc_reg: float = 1e-6  # ε ∫ Σ a² dt, removes the acceleration checkerboard (DESIGN.md)
+    acc_reg: float = 1e-6  # ε ∫ Σ a² dt, removes the acceleration checkerboard (docs/model.md)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 With the motion (q, v, a) given, RNEA gives the generalised forces; the
 three unactuated base rows must be balanced by the stance-foot forces λ
-(DESIGN.md "Contact forces and torques"):
+(docs/model.md "Contact forces and torques"):
 
     rnea(q, v, a) = Sᵀ τ + Σ_stance J_footᵀ λ_foot,
 

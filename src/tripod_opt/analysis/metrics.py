@@ -1,4 +1,4 @@
-"""Analysis of one sampled gait and the figures of merit of DESIGN.md "Outputs".
+"""Analysis of one sampled gait and the figures of merit of docs/model.md "Outputs".
 
 `analyse_gait` turns a Trajectory into everything the tables and plots read
 (torques and their M/H/G/R parts, contact forces, ZMP, slip); `gait_summary`
@@ -49,7 +49,7 @@ def zmp_min_margin_by_phase(gait: Gait, analysis: GaitAnalysis) -> dict[str, flo
 
 
 def gait_summary(gait: Gait, analysis: GaitAnalysis, solver: dict | None = None) -> dict:
-    """The `summary.json` entry of one gait (DESIGN.md "Outputs")."""
+    """The `summary.json` entry of one gait (docs/model.md "Outputs")."""
     t = analysis.traj.t
     tau = analysis.torques.tau
     power = np.abs(tau * analysis.traj.v[:, 3:]).sum(axis=1)

@@ -1,4 +1,4 @@
-"""ZMP on the support line (DESIGN.md "ZMP on the support line").
+"""ZMP on the support line (docs/model.md "ZMP on the support line").
 
 During a swing phase the support polygon is the segment between the two
 stance feet p_a, p_b (a the lower-numbered leg). With d = p_b − p_a,

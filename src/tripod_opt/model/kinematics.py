@@ -1,6 +1,6 @@
 """Closed-form leg kinematics of the paper (eq. 1–3), in the world frame.
 
-Angles follow DESIGN.md: the hip angle θ2 is measured from the radial
+Angles follow docs/model.md "Frames and coordinates": the hip angle θ2 is measured from the radial
 direction θ1ⁱ of the hip, the knee angle θ3 from the thigh. With trunk pose
 (x_b, y_b, θ_b) and absolute link directions φ1 = θ_b + θ1 + θ2,
 φ2 = φ1 + θ3,
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from tripod_opt.model.robot import LegGeometry, Robot
+from tripod_opt.model.robot import LegGeometry, Robot, joint_cols
 
 
 class UnreachableError(ValueError):
@@ -74,8 +74,8 @@ def inverse_kinematics(
 
 def check_joint_limits(robot: Robot, leg_index: int, q_leg: np.ndarray) -> None:
     """Raise UnreachableError if (θ2, θ3) of leg `leg_index` (0-based) exceed the URDF limits."""
-    lo = robot.q_lower[2 * leg_index : 2 * leg_index + 2]
-    hi = robot.q_upper[2 * leg_index : 2 * leg_index + 2]
+    lo = robot.q_lower[joint_cols(leg_index + 1)]
+    hi = robot.q_upper[joint_cols(leg_index + 1)]
     for name, value, low, high in zip(("hip", "knee"), q_leg, lo, hi):
         if not low <= value <= high:
             raise UnreachableError(

@@ -15,7 +15,7 @@ from tripod_opt.motion.gait import Gait
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples k = 0 … K−1 of one cycle. q, v, a are (K, 9) in DESIGN.md order."""
+    """Samples k = 0 … K−1 of one cycle. q, v, a are (K, 9) in the order of docs/model.md."""
 
     t: np.ndarray  # (K,) s
     q: np.ndarray  # (K, 9): x_b, y_b [m], θ_b [rad], then hip/knee of legs 1–3 [rad]

@@ -92,6 +92,15 @@ def _phase_rows(analysis: GaitAnalysis, phase: Phase) -> np.ndarray:
     return np.flatnonzero(analysis.traj.phase == phase.index)
 
 
+def _swing_samples(ordered: list[tuple[str, Gait, GaitAnalysis]], leg: int):
+    """(k, name, analysis, rows, t) of each gait that swings `leg`: its samples there, t from the phase start."""
+    for k, (name, gait, analysis) in enumerate(ordered):
+        phase = swing_phase_of(gait, leg)
+        if phase is not None:
+            rows = _phase_rows(analysis, phase)
+            yield k, name, analysis, rows, analysis.traj.t[rows] - phase.start_s
+
+
 def _joint_label(j: int) -> str:
     return f"leg {j // 2 + 1} {JOINT_NAMES[j % 2]} (joint {j % 2 + 1})"
 
@@ -147,12 +156,7 @@ def fig3_decomposition(path: Path, runs: Runs) -> Path:
     ordered = _ordered(runs)
     fig = new_figure(max(9.0, 4.6 * len(ordered) + 0.4), 8.4, layout="constrained")
     axes = fig.subplots(3, 2 * len(ordered), sharex="col", squeeze=False)
-    for block, (name, gait, analysis) in enumerate(ordered):
-        phase = swing_phase_of(gait, 1)
-        if phase is None:
-            continue
-        rows = _phase_rows(analysis, phase)
-        t = analysis.traj.t[rows] - phase.start_s
+    for block, name, analysis, rows, t in _swing_samples(ordered, 1):
         tq = analysis.torques
         for j in range(6):
             ax = axes[j // 2, 2 * block + j % 2]
@@ -177,12 +181,7 @@ def fig_phase_torques(path: Path, runs: Runs, swing_leg: int, number: int) -> Pa
     ordered = _ordered(runs)
     fig = new_figure(11.0, 4.4, layout="constrained")
     axes = fig.subplots(1, 2, sharex=True)
-    for k, (name, gait, analysis) in enumerate(ordered):
-        phase = swing_phase_of(gait, swing_leg)
-        if phase is None:
-            continue
-        rows = _phase_rows(analysis, phase)
-        t = analysis.traj.t[rows] - phase.start_s
+    for k, name, analysis, rows, t in _swing_samples(ordered, swing_leg):
         for joint, ax in enumerate(axes):
             for i in range(3):
                 ax.plot(t, analysis.torques.tau[rows, 2 * i + joint] * MNM_PER_NM, color=LEG_COLOURS[i],
@@ -265,12 +264,7 @@ def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
         lengths = []
         s_range = [0.0, 1.0]
         m_range = [min(0.0, zmp_margin_m * MM_PER_M), zmp_margin_m * MM_PER_M]
-        for k, (name, gait, analysis) in enumerate(ordered):
-            phase = swing_phase_of(gait, leg)
-            if phase is None:
-                continue
-            rows = _phase_rows(analysis, phase)
-            t = analysis.traj.t[rows] - phase.start_s
+        for k, name, analysis, rows, t in _swing_samples(ordered, leg):
             s = _finite(analysis.zmp.s[rows])
             margin = _finite(analysis.zmp.margin_m[rows])
             ax_s.plot(t, s, color=_colour(name, k), ls=_style(name, k), lw=1.5, label=name)

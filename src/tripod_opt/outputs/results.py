@@ -1,4 +1,4 @@
-"""The results folder contract (DESIGN.md "Outputs"), written whole or not at all.
+"""The results folder contract (docs/model.md "Outputs"), written whole or not at all.
 
 Everything of a run goes into a hidden temporary folder beside
 `results/<experiment>/`; only when the run has finished is it renamed into

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from tripod_opt.checks.simulate import SimulationResult
-from tripod_opt.model.robot import BASE_DOF
+from tripod_opt.model.robot import joint_rows
 from tripod_opt.motion.trajectory import Trajectory
 from tripod_opt.outputs.drawing import new_figure, save_figure
 
@@ -36,7 +36,7 @@ def plot_simulation(path: str | Path, result: SimulationResult, planned: Traject
     for leg in range(3):
         for c, name in enumerate(("hip", "knee")):
             ax = axes[leg, c]
-            j = BASE_DOF + 2 * leg + c
+            j = joint_rows(leg + 1).start + c
             ax.plot(ref_t, np.degrees(ref_q[:, j]), color="0.6", lw=2.5, label="planned")
             ax.plot(result.t, np.degrees(result.q[:, j]), color=colours[leg], lw=1.0, ls="--", label="simulated")
             ax.set_ylabel(f"leg {leg + 1} {name} (deg)")
