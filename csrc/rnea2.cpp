@@ -1,0 +1,156 @@
+// Exact second derivatives of RNEA for tripod_opt, behind a C ABI for ctypes
+// (src/tripod_opt/rnea_second_order.py): pin 4.1's Python bindings lack
+// ComputeRNEASecondOrderDerivatives, the C++ library has it.
+//
+// The model arrives as Pinocchio's own text serialisation (pin.Model.saveToString),
+// so the C++ side evaluates exactly the model Python built, without parsing the URDF again.
+//
+// Output layout, per point, row-major: t[i][j][k] = Pinocchio's tensor T(i, j, k),
+// i.e. the tensor's indices in the order Pinocchio names them; which index is which
+// variable is decided (and tested) on the Python side.
+
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/rnea-second-order-derivatives.hpp"
+#include "pinocchio/serialization.hpp"
+
+namespace
+{
+  struct Handle
+  {
+    pinocchio::Model model;
+    pinocchio::Data data;
+    std::vector<pinocchio::FrameIndex> frames;
+    pinocchio::Data::Matrix6x frame_jacobian;
+  };
+
+  void set_error(char * error, int size, const char * message)
+  {
+    if (error == nullptr || size <= 0)
+      return;
+    std::strncpy(error, message, static_cast<std::size_t>(size) - 1);
+    error[size - 1] = '\0';
+  }
+
+  // T(i, j, k) → out[(i * n + j) * n + k]; Eigen's Tensor is column-major, so this is a transpose
+  void copy_tensor(const pinocchio::Data::Tensor3x & tensor, double * out)
+  {
+    const Eigen::Index n = tensor.dimension(0);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = 0; j < n; ++j)
+        for (Eigen::Index k = 0; k < n; ++k)
+          out[(i * n + j) * n + k] = tensor(i, j, k);
+  }
+} // namespace
+
+extern "C" {
+
+// A model handle from pin.Model.saveToString() text, or nullptr with the reason in `error`.
+// `frame_ids` (n_frames of them) are the frames whose LOCAL_WORLD_ALIGNED Jacobians `rnea2_evaluate` returns.
+__attribute__((visibility("default"))) void * rnea2_create(
+  const char * model_text, const int * frame_ids, int n_frames, char * error, int error_size)
+{
+  try
+  {
+    auto * handle = new Handle();
+    pinocchio::serialization::loadFromString(handle->model, std::string(model_text));
+    for (int f = 0; f < n_frames; ++f)
+    {
+      if (frame_ids[f] < 0 || frame_ids[f] >= static_cast<int>(handle->model.nframes))
+      {
+        delete handle;
+        set_error(error, error_size, "frame id out of range");
+        return nullptr;
+      }
+      handle->frames.push_back(static_cast<pinocchio::FrameIndex>(frame_ids[f]));
+    }
+    handle->data = pinocchio::Data(handle->model);
+    handle->frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, handle->model.nv);
+    return handle;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return nullptr;
+  }
+}
+
+__attribute__((visibility("default"))) void rnea2_destroy(void * handle)
+{
+  delete static_cast<Handle *>(handle);
+}
+
+// nq, nv, njoints, nframes of the loaded model, to check it against the Python one.
+__attribute__((visibility("default"))) void rnea2_dims(const void * handle, int * dims)
+{
+  const pinocchio::Model & model = static_cast<const Handle *>(handle)->model;
+  dims[0] = model.nq;
+  dims[1] = model.nv;
+  dims[2] = model.njoints;
+  dims[3] = static_cast<int>(model.nframes);
+}
+
+// For each of m points (rows of the row-major (m, nq) / (m, nv) arrays q, v, a):
+// the four tensors of ComputeRNEASecondOrderDerivatives, each (m, nv, nv, nv) in the layout above,
+// and the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv), row-major.
+// Returns 0, or 1 with the reason in `error`.
+__attribute__((visibility("default"))) int rnea2_evaluate(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  double * d2tau_dqdq,
+  double * d2tau_dvdv,
+  double * d2tau_dqdv,
+  double * d2tau_dadq,
+  double * frame_jacobians,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    Handle & h = *static_cast<Handle *>(handle_ptr);
+    const pinocchio::Model & model = h.model;
+    pinocchio::Data & data = h.data;
+    const Eigen::Index nq = model.nq, nv = model.nv, n3 = nv * nv * nv;
+    const Eigen::Index n_frames = static_cast<Eigen::Index>(h.frames.size());
+    using ConstVec = Eigen::Map<const Eigen::VectorXd>;
+    using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
+    for (Eigen::Index p = 0; p < m; ++p)
+    {
+      // the algorithm leaves untouched entries as they were: without this the previous point leaks in
+      data.d2tau_dqdq.setZero();
+      data.d2tau_dvdv.setZero();
+      data.d2tau_dqdv.setZero();
+      data.d2tau_dadq.setZero();
+      pinocchio::ComputeRNEASecondOrderDerivatives(
+        model, data, ConstVec(q + p * nq, nq), ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv),
+        data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
+      copy_tensor(data.d2tau_dqdq, d2tau_dqdq + p * n3);
+      copy_tensor(data.d2tau_dvdv, d2tau_dvdv + p * n3);
+      copy_tensor(data.d2tau_dqdv, d2tau_dqdv + p * n3);
+      copy_tensor(data.d2tau_dadq, d2tau_dadq + p * n3);
+      // the forward pass above filled data.oMi and data.J (world-frame joint Jacobians), all getFrameJacobian reads
+      for (Eigen::Index f = 0; f < n_frames; ++f)
+      {
+        h.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
+        pinocchio::getFrameJacobian(
+          model, data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, h.frame_jacobian);
+        Eigen::Map<RowMajor6x>(frame_jacobians + (p * n_frames + f) * 6 * nv, 6, nv) = h.frame_jacobian;
+      }
+    }
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+} // extern "C"

@@ -1,0 +1,212 @@
+"""Exact second derivatives of τ_full = rnea(q, v, a) − Σ_i J_i(q)ᵀ f_i, batched over points.
+
+Two parts:
+
+- RNEA: Pinocchio's `ComputeRNEASecondOrderDerivatives` (Singh, Russell & Wensing,
+  "Efficient analytical derivatives of rigid-body dynamics using spatial vector
+  algebra", IEEE RA-L 2022), which pin 4.1's Python bindings lack. It is
+  reached through a small C++ library, `_rnea2.so` beside this file, built by
+  `make ext` from `csrc/rnea2.cpp` and called with ctypes. The model is handed
+  over as Pinocchio's own serialisation (`pin.Model.saveToString`), so C++ sees
+  exactly the model Python built. The library also returns the feet's frame
+  Jacobians, from the same forward pass.
+- Contact term Σ_i J_iᵀ f_i: closed form in NumPy from those frame Jacobians
+  (`contact_second_derivatives`).
+
+Without the library (not built, or not loadable), `SecondOrderInverseDynamics`
+says why (`unavailable_reason`) and its `second_derivatives` is the bridge's
+finite-difference route, unchanged.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from tripod_opt.bridge import InverseDynamics, _cross, _point_hessians
+
+LIBRARY_PATH = Path(__file__).with_name("_rnea2.so")
+_ERROR_SIZE = 1024
+_DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+
+
+@functools.cache
+def _load(path: Path) -> ctypes.CDLL | str:
+    """The library with its C signatures declared, or the reason it cannot be used."""
+    if not path.is_file():
+        return f"{path.name} not built (run `make ext`): no file {path}"
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as error:
+        return f"{path.name} not loadable: {error}"
+    try:
+        lib.rnea2_create.restype = ctypes.c_void_p
+        lib.rnea2_create.argtypes = [
+            ctypes.c_char_p,
+            ctypes.POINTER(ctypes.c_int),
+            ctypes.c_int,
+            ctypes.c_char_p,
+            ctypes.c_int,
+        ]
+        lib.rnea2_destroy.restype = None
+        lib.rnea2_destroy.argtypes = [ctypes.c_void_p]
+        lib.rnea2_dims.restype = None
+        lib.rnea2_dims.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)]
+        lib.rnea2_evaluate.restype = ctypes.c_int
+        lib.rnea2_evaluate.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p, ctypes.c_int]
+    except AttributeError as error:  # an old or foreign library under that name
+        return f"{path.name} lacks a symbol: {error}"
+    return lib
+
+
+def _sorted_triples(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index arrays (n, n, n) of the sorted triple (s1 ≤ s2 ≤ s3) of every (a, b, c)."""
+    grid = np.sort(np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), axis=-1), axis=-1)
+    return grid[..., 0], grid[..., 1], grid[..., 2]
+
+
+def contact_second_derivatives(jac6: np.ndarray, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Second derivatives of c(q, f) = Σ_i J_i(q)ᵀ f_i from the feet's frame Jacobians.
+
+    `jac6` (M, F, 6, nv): `getFrameJacobian(LOCAL_WORLD_ALIGNED)` of the F feet
+    (rows 0–2 linear, 3–5 angular); `forces` (M, F, 2): world (x, y) force on each foot.
+    Returns (∂²c/∂q², (M, nv, nv, nv), [m, k, a, b] = ∂²c_k/∂q_a∂q_b) and
+    (∂²c/∂q∂f, (M, nv, nv, 2F), [m, k, a, (i, c)] = ∂²c_k/∂q_a∂f_ic = ∂²p_ic/∂q_k∂q_a).
+
+    Where the formula comes from: for a chain whose joint indices increase
+    outwards, with Euclidean coordinates (v = q̇; here PX, PY, RZ and revolute
+    joints), ∂J_b/∂q_a = ω_min(a,b) × J_max(a,b) (`bridge._point_hessians`;
+    J_b the point's linear Jacobian column, ω_b the angular one). Differentiating
+    once more, with ∂ω_i/∂q_c = ω_c × ω_i for c < i and 0 otherwise (an
+    ancestor's rotation turns the axis), and the Jacobi identity
+    (ω_c × ω_i) × J + ω_i × (ω_c × J) = ω_c × (ω_i × J), every ordering of
+    (a, b, c) collapses to one symmetric expression:
+        ∂³p/∂q_a∂q_b∂q_c = ω_s1 × (ω_s2 × J_s3),  (s1 ≤ s2 ≤ s3) = sorted(a, b, c).
+    Columns of joints not supporting the foot are zero, so they drop out. As c_k = Σ_i f_i·J_i,k,
+    ∂²c_k/∂q_a∂q_b = Σ_i f_i·(ω_s1 × (ω_s2 × J_s3)) = Σ_i (f_i × ω_s1)·(ω_s2 × J_s3), s = sorted(k, a, b).
+    """
+    m_count, n_feet, _, nv = jac6.shape
+    force3 = np.zeros((m_count, n_feet, 3, 1))
+    force3[:, :, :2, 0] = forces
+    turned = _cross(force3, jac6[:, :, 3:, :])  # [m, i, :, x] = f_i × ω_x
+    inner = _cross(jac6[:, :, 3:, :, None], jac6[:, :, :3, None, :])  # [m, i, :, y, z] = ω_y × J_z
+    unsorted = np.matmul(
+        turned.reshape(m_count, 3 * n_feet, nv).transpose(0, 2, 1), inner.reshape(m_count, 3 * n_feet, nv * nv)
+    ).reshape(m_count, nv, nv, nv)  # [m, x, y, z] = Σ_i (f_i × ω_x)·(ω_y × J_z)
+    s1, s2, s3 = _sorted_triples(nv)
+    d_qq = unsorted[:, s1, s2, s3]
+    hess = _point_hessians(jac6)[:, :, :2]  # [m, i, c, k, a]
+    d_qf = hess.transpose(0, 3, 4, 1, 2).reshape(m_count, nv, nv, 2 * n_feet)
+    return d_qq, d_qf
+
+
+class SecondOrderInverseDynamics(InverseDynamics):
+    """`bridge.InverseDynamics` whose `second_derivatives` are exact, from the C++ library when it is available.
+
+    Same blocks, keys and (M, n_out, n_x, n_y) layout as `PointModel.second_derivatives`
+    (inputs 0 q, 1 v, 2 a, 3 f; block (x, y)[m, k, c, d] = ∂²τ_k/∂x_c∂y_d), so it
+    can replace `InverseDynamics` in the bridge. Without the library it is
+    `InverseDynamics`, finite differences included; `exact` says which route is in use.
+    """
+
+    def __init__(self, model: pin.Model, foot_frame_ids: tuple[int, ...], library_path: Path = LIBRARY_PATH):
+        super().__init__(model, foot_frame_ids)
+        self._handle: int | None = None
+        self.reason = ""  # why the exact route is unavailable ("" when it is used)
+        loaded = _load(library_path)
+        if isinstance(loaded, str):
+            self.reason = loaded
+            return
+        self._lib = loaded
+        error = ctypes.create_string_buffer(_ERROR_SIZE)
+        frames = (ctypes.c_int * len(foot_frame_ids))(*foot_frame_ids)
+        handle = loaded.rnea2_create(model.saveToString().encode(), frames, len(foot_frame_ids), error, _ERROR_SIZE)
+        if not handle:
+            self.reason = f"{library_path.name} could not load the model: {error.value.decode(errors='replace')}"
+            return
+        self._handle = handle
+        dims = (ctypes.c_int * 4)()
+        loaded.rnea2_dims(handle, dims)
+        expected = [model.nq, model.nv, model.njoints, model.nframes]
+        if list(dims) != expected:
+            self.reason = f"{library_path.name} loaded a different model: (nq, nv, njoints, nframes) {list(dims)}"
+            self.reason += f" instead of {expected}"
+            self._release()
+
+    @staticmethod
+    def available(library_path: Path = LIBRARY_PATH) -> bool:
+        """True if the library is built and loadable (a model could still be refused: see `exact`)."""
+        return not isinstance(_load(library_path), str)
+
+    @staticmethod
+    def unavailable_reason(library_path: Path = LIBRARY_PATH) -> str:
+        """Why the library cannot be used, or "" if it can."""
+        loaded = _load(library_path)
+        return loaded if isinstance(loaded, str) else ""
+
+    @property
+    def exact(self) -> bool:
+        return self._handle is not None
+
+    def _release(self) -> None:
+        if self._handle is not None:
+            self._lib.rnea2_destroy(self._handle)
+            self._handle = None
+
+    def __del__(self) -> None:
+        self._release()
+
+    def rnea_second_order(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> dict[str, np.ndarray]:
+        """Pinocchio's tensors at M points, (M, nv, nv, nv) each, [m, i, j, k] = Pinocchio's T(i, j, k).
+
+        Keys: "dqdq" ∂²τ_i/∂q_j∂q_k, "dvdv" ∂²τ_i/∂v_j∂v_k, "dqdv" ∂²τ_i/∂q_j∂v_k,
+        "dadq" ∂M_ij/∂q_k = ∂²τ_i/∂a_j∂q_k (index meanings checked against finite
+        differences in tests/test_second_order.py); "frame_jacobians" (M, F, 6, nv),
+        LOCAL_WORLD_ALIGNED, of the feet.
+        """
+        if self._handle is None:
+            raise RuntimeError(f"exact second derivatives unavailable: {self.reason}")
+        q, v, a = (np.ascontiguousarray(x, dtype=np.float64) for x in (q, v, a))
+        m_count, nv = q.shape[0], self.model.nv
+        if q.shape != (m_count, self.model.nq) or v.shape != (m_count, nv) or a.shape != (m_count, nv):
+            raise ValueError(f"q, v, a must be (M, {self.model.nq}), (M, {nv}), (M, {nv})")
+        out = {key: np.empty((m_count, nv, nv, nv)) for key in ("dqdq", "dvdv", "dqdv", "dadq")}
+        out["frame_jacobians"] = np.empty((m_count, len(self.feet), 6, nv))
+        error = ctypes.create_string_buffer(_ERROR_SIZE)
+        status = self._lib.rnea2_evaluate(
+            self._handle, m_count, q, v, a, *out.values(), error, _ERROR_SIZE
+        )
+        if status != 0:
+            raise RuntimeError(f"rnea2_evaluate failed: {error.value.decode(errors='replace')}")
+        return out
+
+    def exact_second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        """All nonzero blocks ∂²τ_full/∂x∂y at M points, exactly (raises without the library)."""
+        q, v, a, f = x
+        rnea = self.rnea_second_order(q, v, a)
+        contact_qq, contact_qf = contact_second_derivatives(
+            rnea["frame_jacobians"], np.asarray(f).reshape(q.shape[0], len(self.feet), 2)
+        )
+        d_qv = rnea["dqdv"]
+        d_aq = rnea["dadq"]
+        d_qf = -contact_qf  # τ_full = rnea − c
+        return {
+            (0, 0): rnea["dqdq"] - contact_qq,
+            (1, 1): rnea["dvdv"],
+            (0, 1): d_qv,
+            (1, 0): np.swapaxes(d_qv, 2, 3),
+            (2, 0): d_aq,
+            (0, 2): np.swapaxes(d_aq, 2, 3),
+            (0, 3): d_qf,
+            (3, 0): np.swapaxes(d_qf, 2, 3),
+        }
+
+    def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
+        """Exact blocks with the library, else the bridge's finite differences (`InverseDynamics`)."""
+        if self._handle is None:
+            return super().second_derivatives(x)
+        return self.exact_second_derivatives(x)
