@@ -1,10 +1,14 @@
-# Two commands: `make demo` (the study) and `make test`. Both build .venv on first use.
+# Two commands: `make demo` (the study) and `make test`. Both build .venv on first use,
+# and try to build the optional C++ library of exact second derivatives (`make ext`).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench ext clean
+
+EXT_LIB := src/tripod_opt/_rnea2.so
+EXT_DEPS := $(VENV)/.ext-installed
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -12,21 +16,34 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP) ext
 	$(BIN)/tripod-opt run experiments/paper_baseline.toml
 	$(BIN)/tripod-opt run experiments/optimal_gait.toml
 
-test: $(STAMP)
+test: $(STAMP) ext
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
 
-bench: $(STAMP)
+bench: $(STAMP) ext
 	$(BIN)/pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/bridge.py
 	$(BIN)/python benchmarks/solve_time.py
+	$(BIN)/python benchmarks/second_order.py
+
+# Optional: a failed build does not fail make; tripod_opt then keeps its finite-difference Hessians.
+ext: $(STAMP)
+	@$(MAKE) --no-print-directory $(EXT_LIB) || echo "make ext: $(EXT_LIB) not built (reason above); second derivatives fall back to finite differences"
+
+# touched even when pip fails (offline): csrc/build.sh then looks for Eigen elsewhere, and a retry waits for pyproject.toml
+$(EXT_DEPS): pyproject.toml $(STAMP)
+	$(BIN)/pip install --quiet -e '.[ext]' || echo "make ext: the ext extra (Eigen headers) did not install"
+	touch $@
+
+$(EXT_LIB): csrc/rnea2.cpp csrc/build.sh $(EXT_DEPS)
+	csrc/build.sh $(BIN)/python $@
 
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results $(EXT_LIB)
