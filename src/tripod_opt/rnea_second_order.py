@@ -177,9 +177,7 @@ class SecondOrderInverseDynamics(InverseDynamics):
         out = {key: np.empty((m_count, nv, nv, nv)) for key in ("dqdq", "dvdv", "dqdv", "dadq")}
         out["frame_jacobians"] = np.empty((m_count, len(self.feet), 6, nv))
         error = ctypes.create_string_buffer(_ERROR_SIZE)
-        status = self._lib.rnea2_evaluate(
-            self._handle, m_count, q, v, a, *out.values(), error, _ERROR_SIZE
-        )
+        status = self._lib.rnea2_evaluate(self._handle, m_count, q, v, a, *out.values(), error, _ERROR_SIZE)
         if status != 0:
             raise RuntimeError(f"rnea2_evaluate failed: {error.value.decode(errors='replace')}")
         return out
