@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.bridge import InverseDynamics, _cross, _point_hessians
+from tripod_opt.bridge import InverseDynamics, _cross
 
 LIBRARY_PATH = Path(__file__).with_name("_rnea2.so")
 _ERROR_SIZE = 1024
@@ -63,10 +63,18 @@ def _load(path: Path) -> ctypes.CDLL | str:
     return lib
 
 
-def _sorted_triples(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Index arrays (n, n, n) of the sorted triple (s1 ≤ s2 ≤ s3) of every (a, b, c)."""
-    grid = np.sort(np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), axis=-1), axis=-1)
-    return grid[..., 0], grid[..., 1], grid[..., 2]
+@functools.cache
+def _sorted_indices(n: int) -> tuple[np.ndarray, ...]:
+    """Sorted indices: (n, n, n) arrays s1 ≤ s2 ≤ s3 of every (a, b, c); (n, n) arrays min, max of every (a, b)."""
+    triples = np.sort(np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), axis=-1), axis=-1)
+    pairs = np.arange(n)
+    return (
+        triples[..., 0],
+        triples[..., 1],
+        triples[..., 2],
+        np.minimum.outer(pairs, pairs),
+        np.maximum.outer(pairs, pairs),
+    )
 
 
 def contact_second_derivatives(jac6: np.ndarray, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -90,6 +98,7 @@ def contact_second_derivatives(jac6: np.ndarray, forces: np.ndarray) -> tuple[np
     ∂²c_k/∂q_a∂q_b = Σ_i f_i·(ω_s1 × (ω_s2 × J_s3)) = Σ_i (f_i × ω_s1)·(ω_s2 × J_s3), s = sorted(k, a, b).
     """
     m_count, n_feet, _, nv = jac6.shape
+    s1, s2, s3, low, high = _sorted_indices(nv)
     force3 = np.zeros((m_count, n_feet, 3, 1))
     force3[:, :, :2, 0] = forces
     turned = _cross(force3, jac6[:, :, 3:, :])  # [m, i, :, x] = f_i × ω_x
@@ -97,10 +106,10 @@ def contact_second_derivatives(jac6: np.ndarray, forces: np.ndarray) -> tuple[np
     unsorted = np.matmul(
         turned.reshape(m_count, 3 * n_feet, nv).transpose(0, 2, 1), inner.reshape(m_count, 3 * n_feet, nv * nv)
     ).reshape(m_count, nv, nv, nv)  # [m, x, y, z] = Σ_i (f_i × ω_x)·(ω_y × J_z)
-    s1, s2, s3 = _sorted_triples(nv)
     d_qq = unsorted[:, s1, s2, s3]
-    hess = _point_hessians(jac6)[:, :, :2]  # [m, i, c, k, a]
-    d_qf = hess.transpose(0, 3, 4, 1, 2).reshape(m_count, nv, nv, 2 * n_feet)
+    # the point Hessians ∂²p_ic/∂q_k∂q_a = (ω_min × J_max)_c, gathered straight into the [m, k, a, (i, c)] layout
+    planar = inner[:, :, :2].reshape(m_count, 2 * n_feet, nv, nv).transpose(0, 2, 3, 1)
+    d_qf = planar[:, low, high]
     return d_qq, d_qf
 
 
