@@ -123,7 +123,8 @@ __attribute__((visibility("default"))) int rnea2_evaluate(
     using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
     for (Eigen::Index p = 0; p < m; ++p)
     {
-      // the algorithm leaves untouched entries as they were: without this the previous point leaks in
+      // Pinocchio's precondition: the outputs must be zero on entry (it writes only the entries
+      // that the kinematic tree makes nonzero; pin 4.1 assigns those, but the contract is what we rely on)
       data.d2tau_dqdq.setZero();
       data.d2tau_dvdv.setZero();
       data.d2tau_dqdv.setZero();
