@@ -27,7 +27,11 @@ from tripod_opt.rnea_second_order import SecondOrderInverseDynamics, contact_sec
 needs_library = pytest.mark.skipif(
     not SecondOrderInverseDynamics.available(), reason=SecondOrderInverseDynamics.unavailable_reason()
 )
-STEP = 1e-6  # central differences: truncation ~STEP² · |∂⁴τ|, rounding ~1e-16 · |∂τ| / STEP
+# Central-difference steps. Along q: truncation ~h² |∂⁴τ|, rounding ~1e-16 |∂τ| / h. Along v, a, f the
+# Jacobians of τ are at most quadratic (∂τ/∂q in v), where central differences are exact: only rounding
+# is left, and a larger step shrinks it.
+STEP_Q = 1e-6
+STEP_POLYNOMIAL = 1e-3
 DIMS = (9, 9, 9, 6)  # q, v, a, f per point
 
 
@@ -63,12 +67,13 @@ def relative_error(actual: np.ndarray, expected: np.ndarray) -> float:
 
 def differences(jacobians, x: list[np.ndarray], wrt: int) -> list[np.ndarray]:
     """Central differences of every block of `jacobians(x)` along input `wrt`: (M, n_out, n_i, n_wrt) each."""
+    step = STEP_Q if wrt == 0 else STEP_POLYNOMIAL
     columns = []
     for k in range(x[wrt].shape[1]):
         plus, minus = [xi.copy() for xi in x], [xi.copy() for xi in x]
-        plus[wrt][:, k] += STEP
-        minus[wrt][:, k] -= STEP
-        columns.append([(p - m) / (2.0 * STEP) for p, m in zip(jacobians(plus), jacobians(minus))])
+        plus[wrt][:, k] += step
+        minus[wrt][:, k] -= step
+        columns.append([(p - m) / (2.0 * step) for p, m in zip(jacobians(plus), jacobians(minus))])
     return [np.stack([column[i] for column in columns], axis=-1) for i in range(len(columns[0]))]
 
 
@@ -185,9 +190,9 @@ def test_drops_into_the_bridge_callback(robot, model, exact):
     columns = []
     for k in range(z0.size):
         dz = np.zeros_like(z0)
-        dz[k] = STEP
+        dz[k] = STEP_Q
         plus, minus = (np.array(gradient(*unflat(z0 + s * dz))).ravel() for s in (1.0, -1.0))
-        columns.append((plus - minus) / (2.0 * STEP))
+        columns.append((plus - minus) / (2.0 * STEP_Q))
     assert relative_error(np.array(hessian(*x)), np.stack(columns, axis=1)) <= 1e-6
 
 
