@@ -2,9 +2,9 @@
 
 Two parts:
 
-- RNEA: Pinocchio's `ComputeRNEASecondOrderDerivatives` (Singh, Russell & Wensing,
-  "Efficient analytical derivatives of rigid-body dynamics using spatial vector
-  algebra", IEEE RA-L 2022), which pin 4.1's Python bindings lack. It is
+- RNEA: Pinocchio's `ComputeRNEASecondOrderDerivatives` (the recursion of Singh,
+  Russell & Wensing, "Analytical second-order partial derivatives of rigid-body
+  inverse dynamics", IROS 2022, arXiv:2203.01497), which pin 4.1's Python bindings lack. It is
   reached through a small C++ library, `_rnea2.so` beside this file, built by
   `make ext` from `csrc/rnea2.cpp` and called with ctypes. The model is handed
   over as Pinocchio's own serialisation (`pin.Model.saveToString`), so C++ sees
