@@ -35,7 +35,7 @@ bench: $(STAMP) ext
 
 # Optional: a failed build does not fail make; tripod_opt then keeps its finite-difference Hessians.
 ext: $(STAMP)
-	@$(MAKE) --no-print-directory $(EXT_LIB) || echo "make ext: $(EXT_LIB) not built (reason above); second derivatives fall back to finite differences"
+	@$(MAKE) --no-print-directory --silent $(EXT_LIB) || echo "make ext: $(EXT_LIB) not built (reason above); second derivatives fall back to finite differences"
 
 # touched even when pip fails (offline): csrc/build.sh then looks for Eigen elsewhere, and a retry waits for pyproject.toml
 $(EXT_DEPS): pyproject.toml $(STAMP)
