@@ -12,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tripod_opt.bridge import (
+from tripod_opt.ocp.bridge import (
     WORLD_ALIGNED,
     BridgeStats,
     InverseDynamics,
@@ -21,8 +21,8 @@ from tripod_opt.bridge import (
     _point_hessians,
     split_planar_base,
 )
-from tripod_opt.model import load_robot
-from tripod_opt.rnea_second_order import SecondOrderInverseDynamics, contact_second_derivatives
+from tripod_opt.model.robot import load_robot
+from tripod_opt.ocp.rnea_second_order import SecondOrderInverseDynamics, contact_second_derivatives
 
 needs_library = pytest.mark.skipif(
     not SecondOrderInverseDynamics.available(), reason=SecondOrderInverseDynamics.unavailable_reason()

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.bridge import InverseDynamics, _cross
+from tripod_opt.ocp.bridge import InverseDynamics, _cross
 
 LIBRARY_PATH = Path(__file__).with_name("_rnea2.so")
 _ERROR_SIZE = 1024
