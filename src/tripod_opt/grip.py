@@ -290,7 +290,7 @@ class GripSolveError(RuntimeError):
     """The LP solver failed for a reason other than infeasibility (a bug or a numerical breakdown)."""
 
 
-LEXICOGRAPHIC_TOL = 1e-9  # relative slack on an earlier stage's optimum, above HiGHS's feasibility tolerance
+LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier stage's optimum: room for rounding, not for drift
 
 
 @dataclass(frozen=True)

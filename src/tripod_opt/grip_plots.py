@@ -1,0 +1,132 @@
+"""Figure of the grip analysis over the cycle (a leaf, like `plots`).
+
+`write_grip_figures(out_dir, runs)` writes ``grip_cycle.png``: for every gait
+in `runs` (gait name → (schedule, GripAnalysis)), over the cycle,
+
+- the phase schedule;
+- the pull −f_n each stance foot needs in the least-adhesion distribution
+  (negative: the foot pushes), its peak marked and labelled;
+- the least adhesion F*(t) of each sample with the configured pad, the
+  available F_adh, and a strip where point feet cannot hold the robot;
+- the friction utilisation |f_t| / (μ (f_n + F_adh)) and the centre-of-pressure
+  utilisation (CoP offset over the pad's half-size) of each foot at the
+  configured F_adh.
+
+Same conventions as `plots`: baseline solid, optimal dashed, feet in the leg
+colours; the figure is drawn on the Agg canvas without pyplot and written
+atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
+
+from tripod_opt.gait import Gait
+from tripod_opt.grip import GripAnalysis
+from tripod_opt.plots import (
+    LEG_COLOURS,
+    _colour,
+    _draw_schedule,
+    _gait_handles,
+    _leg_handles,
+    _mark_boundaries,
+    _ordered,
+    _save,
+    _style,
+    new_figure,
+)
+
+GripRuns = dict[str, tuple[Gait, GripAnalysis]]
+POINT_FEET_COLOUR = "tab:red"
+
+
+def _phase_name(gait: Gait, grip: GripAnalysis, k: int) -> str:
+    phase = gait.phases[int(grip.traj.phase[k])]
+    return f"swing {phase.swing_leg}" if phase.is_swing else "transfer"
+
+
+def _pull_panel(ax: Axes, ordered) -> None:
+    for g, (name, gait, grip) in enumerate(ordered):
+        t = grip.traj.t
+        for i in range(3):
+            pull = grip.pull_N[:, i]
+            ax.plot(t, pull, color=LEG_COLOURS[i], ls=_style(name, g), lw=1.3)
+            if np.isfinite(pull).any() and np.nanmax(pull) > 0:
+                k = int(np.nanargmax(pull))
+                ax.plot(t[k], pull[k], "o", color=LEG_COLOURS[i], ms=5, mfc="white" if g else LEG_COLOURS[i])
+                ax.annotate(f"{name} foot {i + 1}: {pull[k]:.2f} N\n({_phase_name(gait, grip, k)})", (t[k], pull[k]),
+                            textcoords="offset points", xytext=(4, 6 + 14 * g), fontsize=7, color=LEG_COLOURS[i])
+    ax.axhline(0, color="0.4", lw=0.8)
+    ax.set_ylabel("pull −f_n [N]")
+    ax.set_title("pull each stance foot needs (least-adhesion distribution; negative: pushes)", fontsize=9)
+
+
+def _adhesion_panel(ax: Axes, ordered) -> None:
+    adhesion = ordered[0][2].config.adhesion_N
+    ax.axhline(adhesion, color="tab:green", ls=":", lw=1.4, label=f"available F_adh = {adhesion:g} N")
+    for g, (name, gait, grip) in enumerate(ordered):
+        t, least = grip.traj.t, grip.least_adhesion_N
+        ax.plot(t, np.where(np.isfinite(least), least, np.nan), color=_colour(name, g), ls=_style(name, g), lw=1.6,
+                label=f"{name}: least F_adh, {grip.config.describe_pad()}")
+        k = int(np.argmax(np.where(np.isfinite(least), least, -np.inf)))
+        ax.plot(t[k], least[k], "v", color=_colour(name, g), ms=7)
+        ax.annotate(f"{least[k]:.2f} N at {t[k]:.2f} s ({_phase_name(gait, grip, k)})", (t[k], least[k]),
+                    textcoords="offset points", xytext=(6, -12 - 12 * g), fontsize=7.5, color=_colour(name, g))
+        bad = ~np.isfinite(grip.point_feet_adhesion_N)
+        top = 1.0 - 0.06 * g
+        ax.fill_between(t, top - 0.05, top, where=bad, transform=ax.get_xaxis_transform(), color=POINT_FEET_COLOUR,
+                        alpha=0.35 if g == 0 else 0.18, lw=0, step="mid",
+                        label=f"{name}: point feet infeasible" if bad.any() else None)
+    ax.set_ylim(bottom=0)
+    ax.set_ylabel("adhesion [N]")
+    ax.legend(fontsize=7.5, loc="lower left")
+    ax.set_title("least adhesion that admits each sample (pad and friction polygons included)", fontsize=9)
+
+
+def _utilisation_panel(ax: Axes, ordered, attr: str, title: str) -> None:
+    for g, (name, _gait, grip) in enumerate(ordered):
+        values = getattr(grip, attr)
+        for i in range(3):
+            ax.plot(grip.traj.t, np.where(np.isfinite(values[:, i]), values[:, i], np.nan), color=LEG_COLOURS[i],
+                    ls=_style(name, g), lw=1.2)
+    ax.axhline(1.0, color="tab:red", ls=":", lw=1.2)
+    ax.set_ylim(bottom=0)
+    ax.set_ylabel("required / available")
+    ax.set_title(title, fontsize=9)
+
+
+def grip_cycle(path: Path, runs: GripRuns) -> Path:
+    """The cycle figure of the module docstring."""
+    ordered = _ordered(runs)
+    fig = new_figure(12.0, 12.0, layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True, gridspec_kw={"height_ratios": [0.5, 1.3, 1.3, 1, 1]})
+    _draw_schedule(axes[0], ordered)
+    _pull_panel(axes[1], ordered)
+    _adhesion_panel(axes[2], ordered)
+    _utilisation_panel(axes[3], ordered, "friction_utilisation", "friction utilisation |f_t| / (μ (f_n + F_adh))")
+    _utilisation_panel(axes[4], ordered, "cop_utilisation",
+                       "centre-of-pressure utilisation: CoP offset / pad half-size (at F_adh)")
+    for ax in axes[1:]:
+        _mark_boundaries(ax, ordered)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[1].legend(handles=_gait_handles(ordered, colour="0.3") + _leg_handles(), fontsize=7.5, loc="lower left",
+                   ncol=2)
+    axes[3].legend(handles=[Line2D([], [], color="tab:red", ls=":", label="limit")], fontsize=7.5, loc="upper left")
+    cfg = ordered[0][2].config
+    fig.suptitle(f"Grip on the wall: {cfg.describe_pad()}, F_adh = {cfg.adhesion_N:g} N, μ = {cfg.friction_mu:g}; "
+                 "shear from the planned in-plane forces")
+    return _save(fig, path)
+
+
+def write_grip_figures(out_dir: Path, runs: GripRuns) -> list[Path]:
+    """Write ``grip_cycle.png`` into `out_dir`; return the paths written."""
+    if not runs:
+        raise ValueError("write_grip_figures: no gaits to plot")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [grip_cycle(out_dir / "grip_cycle.png", runs)]
