@@ -52,6 +52,7 @@ from tripod_opt.grip import (
     gravito_inertial_wrench,
     grip_markdown,
     grip_summary,
+    in_plane_residual,
     least_adhesion,
     polygon_normals,
     wrench_balance_rows,
@@ -78,12 +79,9 @@ def static_sample(feet, shear, com=(0.0, 0.0), weight=W, h=H) -> GripSample:
     """Hand sample of a robot at rest: F = (0, −W, 0), M_O = c × F, with shear that balances in the plane."""
     force = np.array([0.0, -weight, 0.0])
     moment = np.cross([com[0], com[1], h], force)
-    feet, shear = np.array(feet, float), np.array(shear, float)
-    planned = np.zeros((len(feet), N_WRENCH))
-    planned[:, 1:3] = shear
-    in_plane = wrench_balance_rows(feet) @ planned.ravel() + np.concatenate([force, moment])
-    assert np.abs(in_plane[[0, 1, 5]]).max() < 1e-15, "hand case: the shear must balance the in-plane wrench"
-    return GripSample(feet, shear, force, moment)
+    sample = GripSample(np.array(feet, float), np.array(shear, float), force, moment)
+    assert np.abs(in_plane_residual(sample)).max() < 1e-15, "hand case: the shear must balance the in-plane wrench"
+    return sample
 
 
 def balancing_com_x(feet, shear, weight=W) -> float:
@@ -109,9 +107,9 @@ def static_traj(feet, swing_leg: int, pose=(0.0, 0.0, 0.0)) -> Trajectory:
 def wrench_by_bodies(robot, q, v, a):
     """Hand sum over the bodies: F = Σ mᵢ (g − a_cᵢ), M_O = Σ cᵢ × mᵢ (g − a_cᵢ) − Σ L̇_cᵢ.
 
-    Per body, from its local spatial velocity (v, ω) and acceleration (a, α) (Featherstone 2008,
-    §2.11): the classical acceleration of the centre of mass at lever ℓ is a + α × ℓ + ω × (v + ω × ℓ)
-    and L̇_c = R (I_c α + ω × I_c ω), all rotated to the world by R.
+    Per body, from its local spatial velocity (v, ω) and acceleration (a, α) (Featherstone, Rigid
+    Body Dynamics Algorithms, 2008, ch. 2): the classical acceleration of the centre of mass at
+    lever ℓ is a + α × ℓ + ω × (v + ω × ℓ) and L̇_c = R (I_c α + ω × I_c ω), rotated to the world by R.
     """
     model = robot.model
     data = model.createData()

@@ -20,8 +20,8 @@ Conventions (all SI, wall frame W)
   the wall towards the robot; gravity g = (0, −9.81, 0) m/s². The bodies move
   in z = h, the feet touch the wall at z = 0. Out of the plane the robot is
   quasi-static: no motion along z, no rotation about x or y.
-- Gravito-inertial wrench about the wall origin O (Newton–Euler, e.g.
-  Featherstone 2008, §2.12; Wieber 2006 for the name):
+- Gravito-inertial wrench about the wall origin O (Newton–Euler of the whole
+  robot; Featherstone, Rigid Body Dynamics Algorithms, 2008, ch. 2):
   F = Σ mᵢ (g − a_cᵢ),  M_O = Σ cᵢ × mᵢ (g − a_cᵢ) − Σ dL_cᵢ/dt,
   cᵢ, a_cᵢ the position and acceleration of body i's centre of mass and L_cᵢ
   its angular momentum about it. The robot is in equilibrium when the wall's
@@ -42,10 +42,10 @@ Conventions (all SI, wall frame W)
                circle of radius R: |m| ≤ R N;
                rectangle of half-sizes (X, Y) along (x, y): |m_x| ≤ Y N, |m_y| ≤ X N.
   These are the contact wrench cone of a surface contact (Caron, Pham &
-  Nakamura, ICRA 2015) with the moment about the normal left free, with N in
-  place of f_n. Eliminating the free yaw moment from Caron et al.'s closed
-  form leaves exactly the friction cone and the centre-of-pressure box: their
-  yaw bounds satisfy τ_max − τ_min ≥ 0 whenever those hold.
+  Nakamura, ICRA 2015) with N in place of f_n and the moment about the
+  normal left free. With it free the cone is exactly this product: Caron et
+  al.'s yaw bounds satisfy τ_max − τ_min = 2μ(X + Y)N − 2 max(Y|f_tx|, μ|m_x|)
+  − 2 max(X|f_ty|, μ|m_y|) ≥ 0 whenever the friction and CoP rows hold.
 - Linearisation: the friction disc |f_t| ≤ μ N and the circular pad's
   |m| ≤ R N are replaced by the regular polygon of `polygon_facets` facets
   inscribed in the disc, facet normals at angles 2πk/n (so along ±x and ±y
@@ -113,6 +113,7 @@ class GripConfig:
         return replace(self, pad_shape="circle", radius_m=0.0)
 
     def describe_pad(self) -> str:
+        """Human-readable pad, e.g. "circular pad R = 10 mm" (figures and report.md)."""
         if self.pad_size_m == 0.0:
             return "point feet"
         if self.pad_shape == "circle":
@@ -488,6 +489,15 @@ class GripAnalysis:
         return cop_utilisation(self.foot_wrench, self.config, self.config.adhesion_N)
 
 
+def in_plane_residual(sample: GripSample) -> np.ndarray:
+    """(F_x, F_y, M_z) of the planned shear plus the gravito-inertial wrench: zero when the in-plane
+    solution balances the motion (the rows the grip LP leaves to it)."""
+    planned = np.zeros((len(sample.feet_m), N_WRENCH))
+    planned[:, F_T] = sample.shear_N
+    total = wrench_balance_rows(sample.feet_m) @ planned.ravel() + np.concatenate([sample.force_N, sample.moment_Nm])
+    return total[list(IN_PLANE)]
+
+
 def _samples(traj: Trajectory, wrench: GravitoInertialWrench, contact_forces: np.ndarray):
     for k in range(traj.t.size):
         legs = np.flatnonzero(traj.stance[k])
@@ -517,11 +527,7 @@ def analyse_grip(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg
         foot_wrench[k, legs] = dist.wrench
         foot_need[k, legs] = dist.foot_adhesion_N
         point[k] = dist.adhesion_N if cfg.pad_size_m == 0.0 else least_adhesion(sample, point_rows).adhesion_N
-        planned = np.zeros((len(legs), N_WRENCH))
-        planned[:, F_T] = sample.shear_N
-        total = wrench_balance_rows(sample.feet_m) @ planned.ravel() + np.concatenate([sample.force_N,
-                                                                                       sample.moment_Nm])
-        residual[k] = total[list(IN_PLANE)]
+        residual[k] = in_plane_residual(sample)
     return GripAnalysis(config=cfg, traj=traj, wrench=wrench, foot_wrench=foot_wrench, least_adhesion_N=least,
                         foot_adhesion_N=foot_need, point_feet_adhesion_N=point, in_plane_residual=residual)
 
@@ -570,20 +576,18 @@ def grip_summary(gait: Gait, grip: GripAnalysis) -> dict:
     per_foot = {}
     for i in range(N_LEGS):
         pull = grip.pull_N[:, i]
-        k = _peak(pull)
-        peak_pull = float(pull[k]) if np.isfinite(pull[k]) else math.nan
+        peak_pull = _nan_extreme(pull)  # NaN: the foot never has a distribution (point feet, swing only)
         per_foot[str(i + 1)] = {
-            "required_pull_N": _json_float(max(peak_pull, 0.0)) if not math.isnan(peak_pull) else None,
-            "peak_pull_at": _where(gait, traj, k) if peak_pull > 0 else None,
+            "required_pull_N": _json_float(max(peak_pull, 0.0) if math.isfinite(peak_pull) else peak_pull),
+            "peak_pull_at": _where(gait, traj, _peak(pull)) if peak_pull > 0 else None,
             "required_adhesion_N": _json_float(_nan_extreme(grip.foot_adhesion_N[:, i])),
             "adhesion_utilisation": _json_float(_nan_extreme(grip.adhesion_utilisation[:, i])),
             "friction_utilisation": _json_float(_nan_extreme(grip.friction_utilisation[:, i])),
             "cop_utilisation": _json_float(_nan_extreme(grip.cop_utilisation[:, i])),
             "min_cop_margin_m": _json_float(_nan_extreme(grip.cop_margin_m[:, i], largest=False)),
         }
-    x, y = cfg.half_sizes_m
-    pad = {"shape": cfg.pad_shape, "radius_m": cfg.radius_m} if cfg.pad_shape == "circle" else {
-        "shape": cfg.pad_shape, "half_sizes_m": [x, y]}
+    size = {"radius_m": cfg.radius_m} if cfg.pad_shape == "circle" else {"half_sizes_m": list(cfg.half_sizes_m)}
+    pad = {"shape": cfg.pad_shape, **size, "description": cfg.describe_pad()}
     return {
         "pad": pad,
         "adhesion_N": cfg.adhesion_N,
@@ -623,13 +627,11 @@ def grip_markdown(grips: dict[str, dict]) -> str:
     """The report.md section: one column per gait, from `grip_summary` entries keyed by gait name."""
     names = list(grips)
     first = grips[names[0]]
-    pad = first["pad"]
-    size = (f"circular pad R = {pad['radius_m'] * 1e3:g} mm" if pad["shape"] == "circle"
-            else f"rectangular pad {2e3 * pad['half_sizes_m'][0]:g} × {2e3 * pad['half_sizes_m'][1]:g} mm")
     lines = ["## Grip on the wall", "",
-             f"Foot model: {size}, adhesion F_adh = {first['adhesion_N']:g} N, μ = {first['friction_mu']:g} "
-             f"({first['polygon_facets']}-facet inner polygons); shear forces from the planned in-plane solution. "
-             "Forces in N; utilisations are required / available, max over the cycle.", "",
+             f"Foot model: {first['pad']['description']}, adhesion F_adh = {first['adhesion_N']:g} N, "
+             f"μ = {first['friction_mu']:g} ({first['polygon_facets']}-facet inner polygons); shear forces from the "
+             "planned in-plane solution. Forces in N; utilisations are required / available, max over the cycle.",
+             "",
              "| quantity | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
 
     def row(label: str, cell) -> None:

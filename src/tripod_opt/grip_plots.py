@@ -58,9 +58,11 @@ def _pull_panel(ax: Axes, ordered) -> None:
             if np.isfinite(pull).any() and np.nanmax(pull) > 0:
                 k = int(np.nanargmax(pull))
                 ax.plot(t[k], pull[k], "o", color=LEG_COLOURS[i], ms=5, mfc="white" if g else LEG_COLOURS[i])
-                ax.annotate(f"{name} foot {i + 1}: {pull[k]:.2f} N\n({_phase_name(gait, grip, k)})", (t[k], pull[k]),
-                            textcoords="offset points", xytext=(4, 6 + 14 * g), fontsize=7, color=LEG_COLOURS[i])
+                ax.annotate(f"{name}, foot {i + 1}: peak {pull[k]:.2f} N ({_phase_name(gait, grip, k)})",
+                            (t[k], pull[k]), textcoords="offset points", xytext=(-6, 6 + 11 * g), ha="right",
+                            fontsize=7, color=LEG_COLOURS[i])
     ax.axhline(0, color="0.4", lw=0.8)
+    ax.margins(y=0.25)
     ax.set_ylabel("pull −f_n [N]")
     ax.set_title("pull each stance foot needs (least-adhesion distribution; negative: pushes)", fontsize=9)
 
@@ -81,7 +83,9 @@ def _adhesion_panel(ax: Axes, ordered) -> None:
         ax.fill_between(t, top - 0.05, top, where=bad, transform=ax.get_xaxis_transform(), color=POINT_FEET_COLOUR,
                         alpha=0.35 if g == 0 else 0.18, lw=0, step="mid",
                         label=f"{name}: point feet infeasible" if bad.any() else None)
-    ax.set_ylim(bottom=0)
+    finite = [grip.least_adhesion_N[np.isfinite(grip.least_adhesion_N)] for _n, _g, grip in ordered]
+    top_value = max([adhesion, *[float(f.max()) for f in finite if f.size]])
+    ax.set_ylim(0, 1.3 * top_value)  # room above F_adh for the point-feet strips
     ax.set_ylabel("adhesion [N]")
     ax.legend(fontsize=7.5, loc="lower left")
     ax.set_title("least adhesion that admits each sample (pad and friction polygons included)", fontsize=9)
