@@ -82,6 +82,7 @@ OUT_OF_PLANE = (2, 3, 4)  # rows F_z, M_x, M_y of `wrench_balance_rows` (the one
 IN_PLANE = (0, 1, 5)  # rows F_x, F_y, M_z: balanced by the in-plane solution
 FEET_ON_WALL_TOL_M = 1e-9  # the URDF's foot pins must put the feet on z = 0
 POINT_FEET_STATEMENT = "infeasible for point feet"
+LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier LP stage's optimum: room for rounding, not for drift
 
 
 @dataclass(frozen=True)
@@ -291,9 +292,6 @@ class GripSolveError(RuntimeError):
     """The LP solver failed for a reason other than infeasibility (a bug or a numerical breakdown)."""
 
 
-LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier stage's optimum: room for rounding, not for drift
-
-
 @dataclass(frozen=True)
 class _Lp:
     """A ≤/= LP over x with bounds, in scipy.optimize.linprog's form."""
@@ -308,10 +306,11 @@ class _Lp:
 def _lexicographic(lp: _Lp, objectives: list[np.ndarray]) -> tuple[np.ndarray, list[float]] | None:
     """Minimise the objectives in turn, each stage keeping the earlier ones at their optima.
 
-    Returns the last stage's solution and every stage's optimum. Solved by HiGHS through
-    scipy.optimize.linprog: each stage is a small dense LP solved to a vertex, so closed-form cases
-    are met to rounding. None when the first stage is infeasible; any other failure raises
-    GripSolveError (a failed solve is reported, never papered over).
+    Returns the last stage's solution and every stage's optimum, or None when the first stage is
+    infeasible; any other failure raises GripSolveError (a failed solve is reported, never papered
+    over). An LP because the rows and every objective are linear; HiGHS (scipy.optimize.linprog)
+    because its simplex ends on a vertex, so the closed-form hand cases are met to rounding, where an
+    interior-point or QP solver would leave residuals of its tolerance.
     """
     a_ub, b_ub = lp.a_ub, lp.b_ub
     x, optima = None, []
