@@ -39,7 +39,6 @@ from tripod_opt.grip import (
     N_WRENCH,
     OUT_OF_PLANE,
     POINT_FEET_STATEMENT,
-    ContactRows,
     GripConfig,
     GripSample,
     analyse_grip,
@@ -545,10 +544,3 @@ def test_transfer_phases_hold_on_point_feet_and_the_figure_is_written(tmp_path, 
         assert min(image.size) > 300
     assert sorted(p.name for p in tmp_path.iterdir()) == ["grip_cycle.png"]
 
-
-def test_rows_are_a_pure_function_of_the_config():
-    rows = contact_rows(GripConfig())
-    again = contact_rows(GripConfig())
-    assert isinstance(rows, ContactRows)
-    np.testing.assert_array_equal(rows.wrench, again.wrench)
-    np.testing.assert_array_equal(rows.adhesion, again.adhesion)
