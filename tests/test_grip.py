@@ -29,20 +29,15 @@ import pytest
 from PIL import Image
 from scipy.optimize import linprog
 
-from tripod_opt.baseline import baseline_trajectory, stance_ik
-from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig
-from tripod_opt.dynamics import analyse_torques
-from tripod_opt.gait import build_gait
-from tripod_opt.grip import (
+from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.analysis.grip import (
     F_N,
     M_PAD,
     N_WRENCH,
     OUT_OF_PLANE,
     POINT_FEET_STATEMENT,
-    GripConfig,
     GripSample,
     analyse_grip,
-    check_grip_config,
     contact_rows,
     cop_margin_m,
     cop_utilisation,
@@ -56,10 +51,13 @@ from tripod_opt.grip import (
     polygon_normals,
     wrench_balance_rows,
 )
-from tripod_opt.grip_plots import write_grip_figures
-from tripod_opt.model import DEFAULT_URDF, load_robot
-from tripod_opt.stability import cross2, zmp_on_support_line
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.analysis.stability import cross2, zmp_on_support_line
+from tripod_opt.config import Config, ConfigError, GaitConfig, GripConfig, PhaseConfig, validate_grip
+from tripod_opt.model.robot import DEFAULT_URDF, load_robot
+from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.motion.trajectory import Trajectory
+from tripod_opt.outputs.grip_figure import write_grip_figures
 
 ROBOT = load_robot()
 H = ROBOT.body_height_m
@@ -251,12 +249,12 @@ def test_point_foot_rows_force_zero_pad_moment():
 
 
 def test_config_checks_name_the_field():
-    check_grip_config(GripConfig())
+    validate_grip(GripConfig())
     for changes, name in (({"pad_shape": "hexagon"}, "grip.pad_shape"), ({"radius_m": -0.01}, "grip.radius_m"),
                           ({"half_sizes_m": (0.01,)}, "grip.half_sizes_m"), ({"adhesion_N": -1.0}, "grip.adhesion_N"),
                           ({"friction_mu": 0.0}, "grip.friction_mu"), ({"polygon_facets": 6}, "grip.polygon_facets")):
         with pytest.raises(ConfigError) as err:
-            check_grip_config(GripConfig(**changes))
+            validate_grip(GripConfig(**changes))
         assert err.value.field == name
     assert GripConfig().point_feet().pad_size_m == 0.0 and GripConfig().point_feet().adhesion_N == 5.0
 

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from tripod_opt.model.robot import load_robot
 from tripod_opt.ocp.bridge import (
     WORLD_ALIGNED,
     BridgeStats,
@@ -21,7 +22,6 @@ from tripod_opt.ocp.bridge import (
     _point_hessians,
     split_planar_base,
 )
-from tripod_opt.model.robot import load_robot
 from tripod_opt.ocp.rnea_second_order import SecondOrderInverseDynamics, contact_second_derivatives
 
 needs_library = pytest.mark.skipif(

@@ -128,6 +128,47 @@ class OcpConfig:
     ipopt: dict[str, Any] = field(default_factory=dict)  # passed to IPOPT as is (over our defaults)
 
 
+PAD_SHAPES = ("circle", "rectangle")
+
+
+@dataclass(frozen=True)
+class GripConfig:
+    """The foot model `[grip]`: pad, adhesion and friction, the same at every foot. SI units."""
+
+    pad_shape: str = "circle"
+    """Pad shape: "circle" (uses `radius_m`) or "rectangle" (uses `half_sizes_m`)."""
+    radius_m: float = 0.01
+    """Radius R of a circular pad [m]. 0 is a point foot (no pad moment). Default: a Ø 20 mm suction cup."""
+    half_sizes_m: tuple[float, ...] = (0.01, 0.01)
+    """Half-sizes (X, Y) [m] of a rectangular pad along the wall's x (horizontal) and y (vertical) axes."""
+    adhesion_N: float = 5.0
+    """Adhesion F_adh [N]: the pull a foot can hold. Default: a Ø 20 mm suction cup at a 16 kPa pressure
+    difference, π (0.01 m)² × 16 kPa ≈ 5.0 N (a small on-board pump; bench cups reach 60 kPa)."""
+    friction_mu: float = 0.5
+    """Coulomb friction coefficient μ of the pad on the wall [–] (rubber on painted or glazed walls: 0.5–0.8)."""
+    polygon_facets: int = 16
+    """Facets n of the inscribed polygons replacing the friction disc and a circular pad (conservative by at
+    most the factor cos(π/n)); a multiple of 4 puts facet normals on ±x and ±y."""
+
+    @property
+    def pad_size_m(self) -> float:
+        """Largest extent of the pad from its centre [m]; 0 for a point foot."""
+        return self.radius_m if self.pad_shape == "circle" else math.hypot(*self.half_sizes_m)
+
+    def point_feet(self) -> GripConfig:
+        """The same adhesion and friction on point feet (a pad of size zero)."""
+        return dataclasses.replace(self, pad_shape="circle", radius_m=0.0)
+
+    def describe_pad(self) -> str:
+        """Human-readable pad, e.g. "circular pad R = 10 mm" (figures and report.md)."""
+        if self.pad_size_m == 0.0:
+            return "point feet"
+        if self.pad_shape == "circle":
+            return f"circular pad R = {self.radius_m * 1e3:g} mm"
+        x, y = self.half_sizes_m
+        return f"rectangular pad {2 * x * 1e3:g} × {2 * y * 1e3:g} mm"
+
+
 @dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
@@ -138,6 +179,7 @@ class Config:
     reach: ReachConfig = field(default_factory=ReachConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
     ocp: OcpConfig = field(default_factory=OcpConfig)
+    grip: GripConfig = field(default_factory=GripConfig)
     source: str = ""  # path of the TOML file, set by load_config
 
     def urdf_path(self) -> Path | None:
@@ -264,6 +306,25 @@ def validate(cfg: Config) -> None:
         _require(w >= 0, f"ocp.weights.{f.name}", f"must be >= 0, got {w}")
     _require(o.weights.tau_sq + o.weights.peak_tau + o.weights.energy > 0, "ocp.weights",
              "at least one of tau_sq, peak_tau, energy must be > 0")
+    validate_grip(cfg.grip)
+
+
+def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
+    """Range checks of a `[grip]` table; raises ConfigError with the dotted field name."""
+    def require(cond: bool, name: str, reason: str) -> None:
+        if not cond:
+            raise ConfigError(f"{section}.{name}", reason)
+
+    require(cfg.pad_shape in PAD_SHAPES, "pad_shape", f"must be one of {', '.join(PAD_SHAPES)}, got {cfg.pad_shape!r}")
+    require(math.isfinite(cfg.radius_m) and cfg.radius_m >= 0, "radius_m", f"must be >= 0, got {cfg.radius_m}")
+    require(len(cfg.half_sizes_m) == 2, "half_sizes_m", f"needs (X, Y), got {list(cfg.half_sizes_m)}")
+    require(all(math.isfinite(s) and s >= 0 for s in cfg.half_sizes_m), "half_sizes_m",
+            f"must be >= 0, got {list(cfg.half_sizes_m)}")
+    require(math.isfinite(cfg.adhesion_N) and cfg.adhesion_N >= 0, "adhesion_N", f"must be >= 0, got {cfg.adhesion_N}")
+    require(math.isfinite(cfg.friction_mu) and cfg.friction_mu > 0, "friction_mu",
+            f"must be > 0, got {cfg.friction_mu}")
+    require(cfg.polygon_facets >= 4 and cfg.polygon_facets % 4 == 0, "polygon_facets",
+            f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
 
 
 def parse_config(table: dict, source: str = "") -> Config:

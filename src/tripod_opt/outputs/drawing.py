@@ -1,4 +1,5 @@
-"""What every figure of the package shares: the robot as a stick figure, leg colours, atomic PNG writing.
+"""What every figure of the package shares: the robot as a stick figure, the colours and line styles of
+legs and gaits, the phase-schedule strip, atomic PNG writing.
 
 Figures are `matplotlib.figure.Figure` objects on the Agg canvas directly:
 nothing here imports pyplot or changes the global backend, so no figure is
@@ -18,14 +19,19 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Polygon
 
 from tripod_opt.model.kinematics import foot_position, hip_position, unit
 from tripod_opt.model.robot import BASE_DOF, Robot, joint_rows
-from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.gait import Gait, Phase
 
 DPI = 110
 LEG_COLOURS = ("tab:blue", "tab:orange", "tab:green")
+GAIT_ORDER = ("baseline", "optimal")
+GAIT_STYLES = {"baseline": "-", "optimal": "--"}
+GAIT_COLOURS = {"baseline": "0.15", "optimal": "tab:red"}
+OTHER_STYLES = (":", "-.")
 
 
 @dataclass(frozen=True)
@@ -115,3 +121,63 @@ def footholds_of(gait: Gait) -> np.ndarray:
     """(n, 3, 2): every distinct set of footholds the schedule visits, in order."""
     sets = [gait.phases[0].footholds_start_m] + [p.footholds_end_m for p in gait.phases]
     return np.array(sets)
+
+
+# --- gaits side by side: a run is (name, gait, analysis of any kind) --------------------------------
+
+
+def ordered_runs(runs: dict) -> list[tuple]:
+    """Runs with the baseline first, then the optimum, then anything else in insertion order."""
+    names = [n for n in GAIT_ORDER if n in runs] + [n for n in runs if n not in GAIT_ORDER]
+    return [(n, *runs[n]) for n in names]
+
+
+def gait_style(name: str, k: int) -> str:
+    return GAIT_STYLES.get(name, OTHER_STYLES[k % len(OTHER_STYLES)])
+
+
+def gait_colour(name: str, k: int) -> str:
+    return GAIT_COLOURS.get(name, f"C{k + 4}")
+
+
+def gait_handles(ordered: list[tuple], colour: str | None = None) -> list[Line2D]:
+    return [Line2D([], [], color=colour or gait_colour(n, k), ls=gait_style(n, k), lw=1.6, label=n)
+            for k, (n, _g, _a) in enumerate(ordered)]
+
+
+def leg_handles() -> list[Line2D]:
+    return [Line2D([], [], color=LEG_COLOURS[i], lw=1.6, label=f"leg {i + 1}") for i in range(3)]
+
+
+def phase_label(phase: Phase, short: bool = False) -> str:
+    if phase.is_swing:
+        return f"swing {phase.swing_leg}"
+    return "tr." if short else "transfer"
+
+
+def draw_schedule(ax: Axes, ordered: list[tuple]) -> None:
+    """One bar row per gait: swing phases in the swing leg's colour, transfer phases grey, labelled."""
+    for row, (_name, gait, _a) in enumerate(ordered):
+        y = len(ordered) - 1 - row
+        for phase in gait.phases:
+            colour = LEG_COLOURS[phase.swing_leg - 1] if phase.is_swing else "0.75"
+            ax.broken_barh([(phase.start_s, phase.duration_s)], (y - 0.4, 0.8), facecolors=colour, alpha=0.35,
+                           edgecolor="0.3", linewidth=0.6)
+            short = phase.duration_s < 0.12 * gait.cycle_s
+            ax.text(phase.start_s + phase.duration_s / 2, y, phase_label(phase, short), ha="center", va="center",
+                    fontsize=7.5)
+    ax.set_yticks(range(len(ordered)), [n for n, _g, _a in reversed(ordered)], fontsize=8)
+    ax.set_ylim(-0.5, len(ordered) - 0.5)
+    ax.tick_params(axis="x", labelbottom=False)
+    ax.set_title("phase schedule (swing leg labelled)", fontsize=9)
+
+
+def mark_boundaries(ax: Axes, ordered: list[tuple]) -> None:
+    """Vertical lines at every phase switch of every gait, in the gait's line style."""
+    for k, (name, gait, _a) in enumerate(ordered):
+        for phase in gait.phases[1:]:
+            ax.axvline(phase.start_s, color="0.55", ls=gait_style(name, k), lw=0.7, zorder=0)
+
+
+def finite(x: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(x), x, np.nan)

@@ -40,21 +40,32 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 from matplotlib.ticker import MaxNLocator
 
 from tripod_opt.analysis.metrics import GaitAnalysis, gait_summary
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait, Phase
-from tripod_opt.outputs.drawing import LEG_COLOURS, draw_robot, footholds_of, new_figure, save_figure, stick_figure
+from tripod_opt.outputs.drawing import (
+    LEG_COLOURS,
+    draw_robot,
+    draw_schedule,
+    finite,
+    footholds_of,
+    gait_colour,
+    gait_handles,
+    gait_style,
+    leg_handles,
+    mark_boundaries,
+    new_figure,
+    ordered_runs,
+    phase_label,
+    save_figure,
+    stick_figure,
+)
 
 MNM_PER_NM = 1e3  # torques are plotted in mN·m
 MM_PER_M = 1e3
-GAIT_ORDER = ("baseline", "optimal")
-GAIT_STYLES = {"baseline": "-", "optimal": "--"}
-GAIT_COLOURS = {"baseline": "0.15", "optimal": "tab:red"}
-OTHER_STYLES = (":", "-.")
 JOINT_NAMES = ("hip", "knee")
 COMPONENTS = (  # attribute of TorqueAnalysis, label, colour
     ("tau_M", "τ_M inertial  M(q)a", "tab:blue"),
@@ -67,20 +78,6 @@ Runs = dict[str, tuple[Gait, GaitAnalysis]]
 
 
 # --- helpers ------------------------------------------------------------------------------------
-
-
-def _ordered(runs: Runs) -> list[tuple[str, Gait, GaitAnalysis]]:
-    """Runs with the baseline first, then the optimum, then anything else in insertion order."""
-    names = [n for n in GAIT_ORDER if n in runs] + [n for n in runs if n not in GAIT_ORDER]
-    return [(n, *runs[n]) for n in names]
-
-
-def _style(name: str, k: int) -> str:
-    return GAIT_STYLES.get(name, OTHER_STYLES[k % len(OTHER_STYLES)])
-
-
-def _colour(name: str, k: int) -> str:
-    return GAIT_COLOURS.get(name, f"C{k + 4}")
 
 
 def swing_phase_of(gait: Gait, leg: int) -> Phase | None:
@@ -105,55 +102,12 @@ def _joint_label(j: int) -> str:
     return f"leg {j // 2 + 1} {JOINT_NAMES[j % 2]} (joint {j % 2 + 1})"
 
 
-def _gait_handles(ordered: list[tuple[str, Gait, GaitAnalysis]], colour: str | None = None) -> list[Line2D]:
-    return [Line2D([], [], color=colour or _colour(n, k), ls=_style(n, k), lw=1.6, label=n)
-            for k, (n, _g, _a) in enumerate(ordered)]
-
-
-def _leg_handles() -> list[Line2D]:
-    return [Line2D([], [], color=LEG_COLOURS[i], lw=1.6, label=f"leg {i + 1}") for i in range(3)]
-
-
-def _phase_label(phase: Phase, short: bool = False) -> str:
-    if phase.is_swing:
-        return f"swing {phase.swing_leg}"
-    return "tr." if short else "transfer"
-
-
-def _draw_schedule(ax: Axes, ordered: list[tuple[str, Gait, GaitAnalysis]]) -> None:
-    """One bar row per gait: swing phases in the swing leg's colour, transfer phases grey, labelled."""
-    for row, (_name, gait, _a) in enumerate(ordered):
-        y = len(ordered) - 1 - row
-        for phase in gait.phases:
-            colour = LEG_COLOURS[phase.swing_leg - 1] if phase.is_swing else "0.75"
-            ax.broken_barh([(phase.start_s, phase.duration_s)], (y - 0.4, 0.8), facecolors=colour, alpha=0.35,
-                           edgecolor="0.3", linewidth=0.6)
-            short = phase.duration_s < 0.12 * gait.cycle_s
-            ax.text(phase.start_s + phase.duration_s / 2, y, _phase_label(phase, short), ha="center", va="center",
-                    fontsize=7.5)
-    ax.set_yticks(range(len(ordered)), [n for n, _g, _a in reversed(ordered)], fontsize=8)
-    ax.set_ylim(-0.5, len(ordered) - 0.5)
-    ax.tick_params(axis="x", labelbottom=False)
-    ax.set_title("phase schedule (swing leg labelled)", fontsize=9)
-
-
-def _mark_boundaries(ax: Axes, ordered: list[tuple[str, Gait, GaitAnalysis]]) -> None:
-    """Vertical lines at every phase switch of every gait, in the gait's line style."""
-    for k, (name, gait, _a) in enumerate(ordered):
-        for phase in gait.phases[1:]:
-            ax.axvline(phase.start_s, color="0.55", ls=_style(name, k), lw=0.7, zorder=0)
-
-
-def _finite(x: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(x), x, np.nan)
-
-
 # --- the paper's figures ------------------------------------------------------------------------
 
 
 def fig3_decomposition(path: Path, runs: Runs) -> Path:
     """Paper Fig. 3: torque parts M/H/G/R and total, 6 joints, swing phase of leg 1; one column block per gait."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(max(9.0, 4.6 * len(ordered) + 0.4), 8.4, layout="constrained")
     axes = fig.subplots(3, 2 * len(ordered), sharex="col", squeeze=False)
     for block, name, analysis, rows, t in _swing_samples(ordered, 1):
@@ -178,21 +132,21 @@ def fig3_decomposition(path: Path, runs: Runs) -> Path:
 
 def fig_phase_torques(path: Path, runs: Runs, swing_leg: int, number: int) -> Path:
     """Paper Figs. 4–5: every hip (a) and knee (b) torque over the swing phase of `swing_leg`."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(11.0, 4.4, layout="constrained")
     axes = fig.subplots(1, 2, sharex=True)
     for k, name, analysis, rows, t in _swing_samples(ordered, swing_leg):
         for joint, ax in enumerate(axes):
             for i in range(3):
                 ax.plot(t, analysis.torques.tau[rows, 2 * i + joint] * MNM_PER_NM, color=LEG_COLOURS[i],
-                        ls=_style(name, k), lw=1.5)
+                        ls=gait_style(name, k), lw=1.5)
     for joint, ax in enumerate(axes):
         ax.axhline(0, color="0.6", lw=0.5)
         ax.grid(alpha=0.3)
         ax.set_xlabel(f"time from the start of the swing phase of leg {swing_leg} [s]")
         ax.set_ylabel(f"joint {joint + 1} ({JOINT_NAMES[joint]}) torque [mN·m]")
         ax.set_title(f"({'ab'[joint]}) joint {joint + 1}: {JOINT_NAMES[joint]} of each leg", fontsize=10)
-    axes[0].legend(handles=_leg_handles() + _gait_handles(ordered, colour="0.3"), fontsize=8.5, ncol=2)
+    axes[0].legend(handles=leg_handles() + gait_handles(ordered, colour="0.3"), fontsize=8.5, ncol=2)
     fig.suptitle(f"Fig. {number} — joint torques during the swing phase of leg {swing_leg}")
     return save_figure(fig, path)
 
@@ -207,55 +161,55 @@ def _cycle_panels(ordered):
     strips = [fig.add_subplot(grid[0, c]) for c in range(2)]
     axes = [fig.add_subplot(grid[1 + n // 2, n % 2], sharex=strips[n % 2]) for n in range(6)]
     for strip in strips:
-        _draw_schedule(strip, ordered)
+        draw_schedule(strip, ordered)
     return fig, axes
 
 
 def torques_cycle(path: Path, runs: Runs) -> Path:
     """τ of all six joints over the whole cycle, gaits overlaid, phase schedule on top."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig, axes = _cycle_panels(ordered)
     for k, (name, _gait, analysis) in enumerate(ordered):
         for j, ax in enumerate(axes):
-            ax.plot(analysis.traj.t, analysis.torques.tau[:, j] * MNM_PER_NM, color=_colour(name, k),
-                    ls=_style(name, k), lw=1.3)
+            ax.plot(analysis.traj.t, analysis.torques.tau[:, j] * MNM_PER_NM, color=gait_colour(name, k),
+                    ls=gait_style(name, k), lw=1.3)
     for j, ax in enumerate(axes):
-        _mark_boundaries(ax, ordered)
+        mark_boundaries(ax, ordered)
         ax.axhline(0, color="0.6", lw=0.5)
         ax.grid(alpha=0.3)
         ax.set_title(_joint_label(j), fontsize=9)
         ax.set_ylabel("torque [mN·m]")
         if j >= 4:
             ax.set_xlabel("time [s]")
-    axes[0].legend(handles=_gait_handles(ordered), fontsize=8.5)
+    axes[0].legend(handles=gait_handles(ordered), fontsize=8.5)
     fig.suptitle("Joint torques over one gait cycle (vertical lines: phase switches)")
     return save_figure(fig, path)
 
 
 def contact_forces(path: Path, runs: Runs) -> Path:
     """World (x, y) force of the wall on each foot over the cycle (zero while the foot swings)."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig, axes = _cycle_panels(ordered)
     for k, (name, _gait, analysis) in enumerate(ordered):
         f = analysis.torques.contact_forces
         for n, ax in enumerate(axes):
-            ax.plot(analysis.traj.t, f[:, n // 2, n % 2], color=_colour(name, k), ls=_style(name, k), lw=1.3)
+            ax.plot(analysis.traj.t, f[:, n // 2, n % 2], color=gait_colour(name, k), ls=gait_style(name, k), lw=1.3)
     for n, ax in enumerate(axes):
-        _mark_boundaries(ax, ordered)
+        mark_boundaries(ax, ordered)
         ax.axhline(0, color="0.6", lw=0.5)
         ax.grid(alpha=0.3)
         ax.set_title(f"foot {n // 2 + 1}: {'xy'[n % 2]} force", fontsize=9)
         ax.set_ylabel(f"F_{'xy'[n % 2]} [N]")
         if n >= 4:
             ax.set_xlabel("time [s]")
-    axes[0].legend(handles=_gait_handles(ordered), fontsize=8.5)
+    axes[0].legend(handles=gait_handles(ordered), fontsize=8.5)
     fig.suptitle("Contact forces of the wall on the feet (world frame; gravity is −y)")
     return save_figure(fig, path)
 
 
 def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
     """ZMP line coordinate s(t) and signed margin per swing phase, with the admissible band."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(13.0, 7.0, layout="constrained")
     axes = fig.subplots(2, 3, sharex="col", squeeze=False)
     for col, leg in enumerate((1, 2, 3)):
@@ -265,10 +219,10 @@ def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
         s_range = [0.0, 1.0]
         m_range = [min(0.0, zmp_margin_m * MM_PER_M), zmp_margin_m * MM_PER_M]
         for k, name, analysis, rows, t in _swing_samples(ordered, leg):
-            s = _finite(analysis.zmp.s[rows])
-            margin = _finite(analysis.zmp.margin_m[rows])
-            ax_s.plot(t, s, color=_colour(name, k), ls=_style(name, k), lw=1.5, label=name)
-            ax_m.plot(t, margin * MM_PER_M, color=_colour(name, k), ls=_style(name, k), lw=1.5, label=name)
+            s = finite(analysis.zmp.s[rows])
+            margin = finite(analysis.zmp.margin_m[rows])
+            ax_s.plot(t, s, color=gait_colour(name, k), ls=gait_style(name, k), lw=1.5, label=name)
+            ax_m.plot(t, margin * MM_PER_M, color=gait_colour(name, k), ls=gait_style(name, k), lw=1.5, label=name)
             if np.isfinite(s).any():
                 s_range = [min(s_range[0], np.nanmin(s)), max(s_range[1], np.nanmax(s))]
                 m_range = [min(m_range[0], np.nanmin(margin) * MM_PER_M), max(m_range[1], np.nanmax(margin) * MM_PER_M)]
@@ -306,7 +260,7 @@ def zmp(path: Path, runs: Runs, zmp_margin_m: float) -> Path:
 
 def paths(path: Path, robot: Robot, runs: Runs) -> Path:
     """Trunk path and foot paths (Pinocchio FK) with footholds; overview plus zooms, equal axes."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(12.0, 7.0, layout="constrained")
     grid = fig.add_gridspec(2, 3, width_ratios=[1.6, 1, 1])
     main = fig.add_subplot(grid[:, 0])
@@ -316,9 +270,9 @@ def paths(path: Path, robot: Robot, runs: Runs) -> Path:
     for k, (name, gait, analysis) in enumerate(ordered):
         trunk = analysis.traj.q[:, :2]
         feet = analysis.torques.foot_positions_m
-        style = dict(ls=_style(name, k), lw=1.6)
+        style = dict(ls=gait_style(name, k), lw=1.6)
         for ax in (main, zooms[0]):
-            ax.plot(trunk[:, 0], trunk[:, 1], color=_colour(name, k), **style)
+            ax.plot(trunk[:, 0], trunk[:, 1], color=gait_colour(name, k), **style)
         for i in range(3):
             for ax in (main, zooms[1 + i]):
                 ax.plot(feet[:, i, 0], feet[:, i, 1], color=LEG_COLOURS[i], **style)
@@ -329,8 +283,8 @@ def paths(path: Path, robot: Robot, runs: Runs) -> Path:
                 ax.plot(*start, "o", mfc="white", mec=LEG_COLOURS[i], ms=7, mew=1.5)
                 ax.plot(*end, "o", color=LEG_COLOURS[i], ms=5)
         for ax in (main, zooms[0]):
-            ax.plot(*trunk[0], "o", mfc="white", mec=_colour(name, k), ms=6)
-            ax.plot(*trunk[-1], "o", color=_colour(name, k), ms=4)
+            ax.plot(*trunk[0], "o", mfc="white", mec=gait_colour(name, k), ms=6)
+            ax.plot(*trunk[-1], "o", color=gait_colour(name, k), ms=4)
     main.set_title(f"overview (robot at t = 0, {name0})", fontsize=10)
     zooms[0].set_title("trunk centre (x_b, y_b)", fontsize=10)
     for i in range(3):
@@ -345,7 +299,7 @@ def paths(path: Path, robot: Robot, runs: Runs) -> Path:
     for ax in zooms:
         ax.margins(0.25)
         ax.xaxis.set_major_locator(MaxNLocator(4))
-    handles = _gait_handles(ordered) + _leg_handles() + [
+    handles = gait_handles(ordered) + leg_handles() + [
         Line2D([], [], ls="", marker="o", mfc="white", mec="0.3", label="foothold / position at t = 0"),
         Line2D([], [], ls="", marker="o", color="0.3", label="foothold / position at t = T"),
     ]
@@ -363,7 +317,7 @@ def snapshot_indices(analysis: GaitAnalysis, count: int) -> np.ndarray:
 
 def gait_strip(path: Path, robot: Robot, runs: Runs, snapshots: int = 8) -> Path:
     """Stick-figure snapshots side by side (shifted in x), one row per gait, with the paths."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(16.0, 2.9 * len(ordered) + 0.7, layout="constrained")
     axes = fig.subplots(len(ordered), 1, squeeze=False)[:, 0]
     step = 0.0
@@ -383,7 +337,7 @@ def gait_strip(path: Path, robot: Robot, runs: Runs, snapshots: int = 8) -> Path
                 ax.plot(traj.footholds[k, i, 0] + off[0], traj.footholds[k, i, 1], "x", color="0.25", ms=5,
                         mew=1.0, zorder=6)
             phase = gait.phases[traj.phase[k]]
-            ax.text(off[0], bottom - 0.012, f"t = {traj.t[k]:.2f} s, {_phase_label(phase)}", ha="center",
+            ax.text(off[0], bottom - 0.012, f"t = {traj.t[k]:.2f} s, {phase_label(phase)}", ha="center",
                     va="top", fontsize=8.5)
         ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
@@ -398,7 +352,7 @@ def gait_strip(path: Path, robot: Robot, runs: Runs, snapshots: int = 8) -> Path
 
 def torque_bars(path: Path, runs: Runs) -> Path:
     """Peak |τ| and RMS τ per joint, grouped by gait (values from `metrics.gait_summary`)."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(12.0, 4.6, layout="constrained")
     axes = fig.subplots(1, 2)
     x = np.arange(6)
@@ -408,7 +362,7 @@ def torque_bars(path: Path, runs: Runs) -> Path:
         for ax, key in zip(axes, ("peak_abs_tau_Nm", "rms_tau_Nm")):
             values = np.array(summary[key]) * MNM_PER_NM
             bars = ax.bar(x + (k - (len(ordered) - 1) / 2) * width, values, width, label=name,
-                          color=_colour(name, k), alpha=0.8, hatch="//" if _style(name, k) != "-" else None,
+                          color=gait_colour(name, k), alpha=0.8, hatch="//" if gait_style(name, k) != "-" else None,
                           edgecolor="white")
             ax.bar_label(bars, fmt="%.1f", fontsize=7, padding=1)
     labels = [f"leg {j // 2 + 1}\n{JOINT_NAMES[j % 2]}" for j in range(6)]

@@ -63,18 +63,17 @@ variable; here it is taken from the planned motion, see `least_adhesion`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.optimize import linprog
 
-from tripod_opt.config import ConfigError
-from tripod_opt.gait import Gait
-from tripod_opt.model import N_LEGS, Robot
-from tripod_opt.trajectory import Trajectory
+from tripod_opt.config import GripConfig, validate_grip
+from tripod_opt.model.robot import N_LEGS, Robot
+from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.trajectory import Trajectory
 
-PAD_SHAPES = ("circle", "rectangle")
 WRENCH_LABELS = ("f_n", "f_tx", "f_ty", "m_x", "m_y")  # per-foot wrench components, in this order
 N_WRENCH = len(WRENCH_LABELS)
 F_N, F_T, M_PAD = 0, slice(1, 3), slice(3, 5)  # where each part sits in a per-foot wrench
@@ -83,62 +82,6 @@ IN_PLANE = (0, 1, 5)  # rows F_x, F_y, M_z: balanced by the in-plane solution
 FEET_ON_WALL_TOL_M = 1e-9  # the URDF's foot pins must put the feet on z = 0
 POINT_FEET_STATEMENT = "infeasible for point feet"
 LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier LP stage's optimum: room for rounding, not for drift
-
-
-@dataclass(frozen=True)
-class GripConfig:
-    """The foot model `[grip]`: pad, adhesion and friction, the same at every foot. SI units."""
-
-    pad_shape: str = "circle"
-    """Pad shape: "circle" (uses `radius_m`) or "rectangle" (uses `half_sizes_m`)."""
-    radius_m: float = 0.01
-    """Radius R of a circular pad [m]. 0 is a point foot (no pad moment). Default: a Ø 20 mm suction cup."""
-    half_sizes_m: tuple[float, ...] = (0.01, 0.01)
-    """Half-sizes (X, Y) [m] of a rectangular pad along the wall's x (horizontal) and y (vertical) axes."""
-    adhesion_N: float = 5.0
-    """Adhesion F_adh [N]: the pull a foot can hold. Default: a Ø 20 mm suction cup at a 16 kPa pressure
-    difference, π (0.01 m)² × 16 kPa ≈ 5.0 N (a small on-board pump; bench cups reach 60 kPa)."""
-    friction_mu: float = 0.5
-    """Coulomb friction coefficient μ of the pad on the wall [–] (rubber on painted or glazed walls: 0.5–0.8)."""
-    polygon_facets: int = 16
-    """Facets n of the inscribed polygons replacing the friction disc and a circular pad (conservative by at
-    most the factor cos(π/n)); a multiple of 4 puts facet normals on ±x and ±y."""
-
-    @property
-    def pad_size_m(self) -> float:
-        """Largest extent of the pad from its centre [m]; 0 for a point foot."""
-        return self.radius_m if self.pad_shape == "circle" else float(np.hypot(*self.half_sizes_m))
-
-    def point_feet(self) -> GripConfig:
-        """The same adhesion and friction on point feet (a pad of size zero)."""
-        return replace(self, pad_shape="circle", radius_m=0.0)
-
-    def describe_pad(self) -> str:
-        """Human-readable pad, e.g. "circular pad R = 10 mm" (figures and report.md)."""
-        if self.pad_size_m == 0.0:
-            return "point feet"
-        if self.pad_shape == "circle":
-            return f"circular pad R = {self.radius_m * 1e3:g} mm"
-        x, y = self.half_sizes_m
-        return f"rectangular pad {2 * x * 1e3:g} × {2 * y * 1e3:g} mm"
-
-
-def check_grip_config(cfg: GripConfig, section: str = "grip") -> None:
-    """Range checks of a `[grip]` table; raises ConfigError with the dotted field name."""
-    def require(cond: bool, name: str, reason: str) -> None:
-        if not cond:
-            raise ConfigError(f"{section}.{name}", reason)
-
-    require(cfg.pad_shape in PAD_SHAPES, "pad_shape", f"must be one of {', '.join(PAD_SHAPES)}, got {cfg.pad_shape!r}")
-    require(math.isfinite(cfg.radius_m) and cfg.radius_m >= 0, "radius_m", f"must be >= 0, got {cfg.radius_m}")
-    require(len(cfg.half_sizes_m) == 2, "half_sizes_m", f"needs (X, Y), got {list(cfg.half_sizes_m)}")
-    require(all(math.isfinite(s) and s >= 0 for s in cfg.half_sizes_m), "half_sizes_m",
-            f"must be >= 0, got {list(cfg.half_sizes_m)}")
-    require(math.isfinite(cfg.adhesion_N) and cfg.adhesion_N >= 0, "adhesion_N", f"must be >= 0, got {cfg.adhesion_N}")
-    require(math.isfinite(cfg.friction_mu) and cfg.friction_mu > 0, "friction_mu",
-            f"must be > 0, got {cfg.friction_mu}")
-    require(cfg.polygon_facets >= 4 and cfg.polygon_facets % 4 == 0, "polygon_facets",
-            f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
 
 
 # --- the admissible set as linear rows -------------------------------------------------------------
@@ -510,7 +453,7 @@ def analyse_grip(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg
     `contact_forces` (K, 3, 2) is the planned in-plane force of the wall on each foot
     (`TorqueAnalysis.contact_forces`: least Σ τ² for the baseline, the optimiser's λ for the optimum).
     """
-    check_grip_config(cfg)
+    validate_grip(cfg)
     wrench = gravito_inertial_wrench(robot, traj)
     rows = contact_rows(cfg)
     point_rows = contact_rows(cfg.point_feet())

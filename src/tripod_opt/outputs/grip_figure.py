@@ -25,19 +25,19 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
-from tripod_opt.gait import Gait
-from tripod_opt.grip import GripAnalysis
-from tripod_opt.plots import (
+from tripod_opt.analysis.grip import GripAnalysis
+from tripod_opt.motion.gait import Gait
+from tripod_opt.outputs.drawing import (
     LEG_COLOURS,
-    _colour,
-    _draw_schedule,
-    _gait_handles,
-    _leg_handles,
-    _mark_boundaries,
-    _ordered,
-    _save,
-    _style,
+    draw_schedule,
+    gait_colour,
+    gait_handles,
+    gait_style,
+    leg_handles,
+    mark_boundaries,
     new_figure,
+    ordered_runs,
+    save_figure,
 )
 
 GripRuns = dict[str, tuple[Gait, GripAnalysis]]
@@ -54,7 +54,7 @@ def _pull_panel(ax: Axes, ordered) -> None:
         t = grip.traj.t
         for i in range(3):
             pull = grip.pull_N[:, i]
-            ax.plot(t, pull, color=LEG_COLOURS[i], ls=_style(name, g), lw=1.3)
+            ax.plot(t, pull, color=LEG_COLOURS[i], ls=gait_style(name, g), lw=1.3)
             if np.isfinite(pull).any() and np.nanmax(pull) > 0:
                 k = int(np.nanargmax(pull))
                 ax.plot(t[k], pull[k], "o", color=LEG_COLOURS[i], ms=5, mfc="white" if g else LEG_COLOURS[i])
@@ -72,12 +72,12 @@ def _adhesion_panel(ax: Axes, ordered) -> None:
     ax.axhline(adhesion, color="tab:green", ls=":", lw=1.4, label=f"available F_adh = {adhesion:g} N")
     for g, (name, gait, grip) in enumerate(ordered):
         t, least = grip.traj.t, grip.least_adhesion_N
-        ax.plot(t, np.where(np.isfinite(least), least, np.nan), color=_colour(name, g), ls=_style(name, g), lw=1.6,
-                label=f"{name}: least F_adh, {grip.config.describe_pad()}")
+        ax.plot(t, np.where(np.isfinite(least), least, np.nan), color=gait_colour(name, g), ls=gait_style(name, g),
+                lw=1.6, label=f"{name}: least F_adh, {grip.config.describe_pad()}")
         k = int(np.argmax(np.where(np.isfinite(least), least, -np.inf)))
-        ax.plot(t[k], least[k], "v", color=_colour(name, g), ms=7)
+        ax.plot(t[k], least[k], "v", color=gait_colour(name, g), ms=7)
         ax.annotate(f"{least[k]:.2f} N at {t[k]:.2f} s ({_phase_name(gait, grip, k)})", (t[k], least[k]),
-                    textcoords="offset points", xytext=(6, -12 - 12 * g), fontsize=7.5, color=_colour(name, g))
+                    textcoords="offset points", xytext=(6, -12 - 12 * g), fontsize=7.5, color=gait_colour(name, g))
         bad = ~np.isfinite(grip.point_feet_adhesion_N)
         top = 1.0 - 0.06 * g
         ax.fill_between(t, top - 0.05, top, where=bad, transform=ax.get_xaxis_transform(), color=POINT_FEET_COLOUR,
@@ -96,7 +96,7 @@ def _utilisation_panel(ax: Axes, ordered, attr: str, title: str) -> None:
         values = getattr(grip, attr)
         for i in range(3):
             ax.plot(grip.traj.t, np.where(np.isfinite(values[:, i]), values[:, i], np.nan), color=LEG_COLOURS[i],
-                    ls=_style(name, g), lw=1.2)
+                    ls=gait_style(name, g), lw=1.2)
     ax.axhline(1.0, color="tab:red", ls=":", lw=1.2)
     ax.set_ylim(bottom=0)
     ax.set_ylabel("required / available")
@@ -105,26 +105,26 @@ def _utilisation_panel(ax: Axes, ordered, attr: str, title: str) -> None:
 
 def grip_cycle(path: Path, runs: GripRuns) -> Path:
     """The cycle figure of the module docstring."""
-    ordered = _ordered(runs)
+    ordered = ordered_runs(runs)
     fig = new_figure(12.0, 12.0, layout="constrained")
     axes = fig.subplots(5, 1, sharex=True, gridspec_kw={"height_ratios": [0.5, 1.3, 1.3, 1, 1]})
-    _draw_schedule(axes[0], ordered)
+    draw_schedule(axes[0], ordered)
     _pull_panel(axes[1], ordered)
     _adhesion_panel(axes[2], ordered)
     _utilisation_panel(axes[3], ordered, "friction_utilisation", "friction utilisation |f_t| / (μ (f_n + F_adh))")
     _utilisation_panel(axes[4], ordered, "cop_utilisation",
                        "centre-of-pressure utilisation: CoP offset / pad half-size (at F_adh)")
     for ax in axes[1:]:
-        _mark_boundaries(ax, ordered)
+        mark_boundaries(ax, ordered)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
-    axes[1].legend(handles=_gait_handles(ordered, colour="0.3") + _leg_handles(), fontsize=7.5, loc="lower left",
+    axes[1].legend(handles=gait_handles(ordered, colour="0.3") + leg_handles(), fontsize=7.5, loc="lower left",
                    ncol=2)
     axes[3].legend(handles=[Line2D([], [], color="tab:red", ls=":", label="limit")], fontsize=7.5, loc="upper left")
     cfg = ordered[0][2].config
     fig.suptitle(f"Grip on the wall: {cfg.describe_pad()}, F_adh = {cfg.adhesion_N:g} N, μ = {cfg.friction_mu:g}; "
                  "shear from the planned in-plane forces")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def write_grip_figures(out_dir: Path, runs: GripRuns) -> list[Path]:
