@@ -25,6 +25,7 @@ objective is divided by its value at the warm start.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -108,6 +109,17 @@ class Relaxation(Protocol):
     def objective(self, f: ca.MX) -> ca.MX: ...
 
 
+WARM_START_IPOPT = {  # start from given primal and dual values, with the barrier parameter already small
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-6,
+}
+
+
 @dataclass(frozen=True)
 class OcpResult:
     status: str
@@ -120,6 +132,52 @@ class OcpResult:
     x: np.ndarray  # scaled optimal decision vector
     worst_violation: dict[str, float]  # per family: max physical violation at the constraint points
     start: str
+    lam_x: np.ndarray | None = None  # multipliers of the variable bounds, for a warm start
+    lam_g: np.ndarray | None = None  # multipliers of the constraint rows
+
+    @property
+    def stopped(self) -> bool:
+        """IPOPT was stopped from outside (an iteration callback asked it to), not by its own criteria."""
+        return self.status == "User_Requested_Stop"
+
+
+@dataclass(frozen=True)
+class Iteration:
+    """What the iteration callback sees: IPOPT's iteration number and the current objective (scaled)."""
+
+    number: int
+    objective: float
+
+
+class _IterationHook(ca.Callback):
+    """nlpsol's `iteration_callback`: reports each iteration and stops IPOPT when `should_stop()` says so."""
+
+    def __init__(self, n_x: int, n_g: int, n_p: int, progress, should_stop):
+        ca.Callback.__init__(self)
+        self.sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "p": n_p, "lam_p": n_p, "f": 1}
+        self.progress, self.should_stop, self.count = progress, should_stop, 0
+        self.construct("iteration_hook", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        self.count += 1
+        if self.progress is not None:
+            self.progress(Iteration(self.count - 1, float(arg[1])))
+        return [1 if self.should_stop is not None and self.should_stop() else 0]
 
 
 class GaitOcp:
@@ -312,13 +370,27 @@ class GaitOcp:
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
-    def solve(self) -> OcpResult:
+    def solve(self, warm: OcpResult | None = None, progress: Callable[[Iteration], None] | None = None,
+              should_stop: Callable[[], bool] | None = None) -> OcpResult:
+        """Solve with IPOPT from the warm start of the problem, or from `warm` (a result of the same NLP shape:
+        its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
+        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop)."""
         options = self.ipopt_options()
-        solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "f": self.f, "g": self.g},
-                           {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0})
+        start_args = {"x0": self.x0}
+        if warm is not None:
+            if warm.x.size != self.x.numel() or warm.lam_g is None or warm.lam_g.size != self.g.numel():
+                raise ValueError("warm start: the previous solution has another NLP shape")
+            options = {**WARM_START_IPOPT, **options}
+            start_args = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
+        hook = None
+        solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0}
+        if progress is not None or should_stop is not None:
+            hook = _IterationHook(self.x.numel(), self.g.numel(), 0, progress, should_stop)
+            solver_options["iteration_callback"] = hook
+        solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "f": self.f, "g": self.g}, solver_options)
         self.bridge.stats.reset()
         start = time.perf_counter()
-        sol = solver(x0=self.x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, **start_args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -333,7 +405,9 @@ class GaitOcp:
             objective=float(sol["f"]),
             x=x,
             worst_violation=self.violations(x),
-            start=self.guess.source,
+            start=self.guess.source if warm is None else "previous solution",
+            lam_x=np.array(sol["lam_x"]).ravel(),
+            lam_g=np.array(sol["lam_g"]).ravel(),
         )
 
     def cost_terms(self, x: np.ndarray) -> dict[str, float]:
