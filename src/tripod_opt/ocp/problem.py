@@ -49,7 +49,7 @@ from tripod_opt.ocp.constraints import (
 from tripod_opt.ocp.costs import CostRows, cost_terms
 from tripod_opt.ocp.points import Points, TrunkEnds
 from tripod_opt.ocp.transcription import Scheme, Transcription
-from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, from_baseline
+from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
 
 DEFAULT_IPOPT = {
     "max_iter": 1000,
@@ -186,12 +186,15 @@ class GaitOcp:
     `relaxation` (the elastic diagnosis) transforms every row of the families
     that are not `hard`. `catalogue` lists the constraint-family classes
     (default: `constraints.CATALOGUE`); each enabled one in `[ocp.constraints]`
-    is imposed.
+    is imposed. `start` = (name, motion t ↦ Trajectory) replaces the
+    baseline as the initial guess (`warmstart.from_motion`), e.g. a solution of
+    another grid or objective resampled with its `trajectory`.
     """
 
     def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
                  relaxation: Relaxation | None = None,
-                 catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE):
+                 catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
+                 start: tuple[str, Motion] | None = None):
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
         self.transcription = Transcription(Scheme(cfg.ocp.scheme), cfg.ocp.nodes_per_phase,
@@ -201,7 +204,7 @@ class GaitOcp:
         self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.grid = self.transcription.points(gait)
-        self.guess = self._initial_guess()
+        self.guess = self._initial_guess(start)
         variables, rows = Variables(), Rows()
         self.channels = self._add_channels(variables)
         self.points = self._add_points(variables)
@@ -220,7 +223,9 @@ class GaitOcp:
             specs[cid] = ChannelSpec(self.transcription.phase_grid(phase), cid.rows(self.gait), True)
         return specs
 
-    def _initial_guess(self) -> InitialGuess:
+    def _initial_guess(self, start: tuple[str, Motion] | None) -> InitialGuess:
+        if start is not None:
+            return from_motion(self.robot, self.gait, start[1], self._channel_specs(), self.grid, start[0])
         return from_baseline(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,
                              self._channel_specs(), self.grid)
 

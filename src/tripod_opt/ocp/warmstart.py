@@ -1,15 +1,17 @@
 """Initial guesses of the gait OCP, in physical units (the problem scales them).
 
-`from_baseline`: the paper's gait (LSPB swing, straight trunk) on the OCP's
-own schedule, read at the channels' knots, with the contact forces that
-balance it (least Σ τ², `analysis.dynamics`) at the constraint points. The
-last point of a phase ends at a switch: there the swing leg's own
-(left-sided) values are taken, so the guess is continuous within each channel.
+`from_motion`: any motion t ↦ Trajectory on the OCP's own schedule — the
+paper's gait (`from_baseline`: LSPB swing, straight trunk), or a solution
+resampled from another grid, objective or config — read at the channels'
+knots, with the contact forces that balance it (least Σ τ²,
+`analysis.dynamics`) at the constraint points. The last point of a phase
+ends at a switch: there the swing leg's own (left-sided) values are taken, so
+the guess is continuous within each channel.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,18 +42,25 @@ class InitialGuess:
     source: str  # what the guess is, for the run's record
 
 
-def _baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fraction: float, times: np.ndarray,
-              left: bool) -> Trajectory:
-    t = np.clip(times - (LEFT_S if left else 0.0), 0.0, gait.cycle_s)
-    return baseline_trajectory(robot, gait, knee_branch, blend_fraction, t=t)
+Motion = Callable[[np.ndarray], Trajectory]
 
 
 def from_baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fraction: float,
                   channels: Mapping[object, ChannelSpec], points: PointGrid) -> InitialGuess:
     """The baseline of `gait`'s own schedule at the channels' knots and at the constraint points."""
 
+    def baseline(t: np.ndarray) -> Trajectory:
+        return baseline_trajectory(robot, gait, knee_branch, blend_fraction, t=t)
+
+    return from_motion(robot, gait, baseline, channels, points, "baseline")
+
+
+def from_motion(robot: Robot, gait: Gait, sample: Motion, channels: Mapping[object, ChannelSpec],
+                points: PointGrid, source: str) -> InitialGuess:
+    """`sample` (t ↦ Trajectory on `gait`'s schedule) at the channels' knots and at the constraint points."""
+
     def motion(times: np.ndarray, left: bool = False) -> Trajectory:
-        return _baseline(robot, gait, knee_branch, blend_fraction, times, left)
+        return sample(np.clip(times - (LEFT_S if left else 0.0), 0.0, gait.cycle_s))
 
     values = {}
     for cid, spec in channels.items():
@@ -70,4 +79,4 @@ def from_baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fr
         phase_forces = analyse_torques(robot, motion(points.t[cols])).contact_forces
         phase_forces[-1] = analyse_torques(robot, motion(points.t[cols][-1:], left=True)).contact_forces[0]
         forces[cols] = phase_forces
-    return InitialGuess(values, forces, "baseline")
+    return InitialGuess(values, forces, source)
