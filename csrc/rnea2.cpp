@@ -9,12 +9,16 @@
 // i.e. the tensor's indices in the order Pinocchio names them; which index is which
 // variable is decided (and tested) on the Python side.
 
+#include <algorithm>
 #include <cstring>
 #include <exception>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/rnea.hpp"
+#include "pinocchio/algorithm/rnea-derivatives.hpp"
 #include "pinocchio/algorithm/rnea-second-order-derivatives.hpp"
 #include "pinocchio/serialization.hpp"
 
@@ -27,6 +31,70 @@ namespace
     std::vector<pinocchio::FrameIndex> frames;
     pinocchio::Data::Matrix6x frame_jacobian;
   };
+
+  // One worker's scratch space: Pinocchio's Data is not shared between threads.
+  struct Worker
+  {
+    explicit Worker(const pinocchio::Model & model)
+    : data(model)
+    , frame_jacobian(pinocchio::Data::Matrix6x::Zero(6, model.nv))
+    {
+    }
+    pinocchio::Data data;
+    pinocchio::Data::Matrix6x frame_jacobian;
+  };
+
+  using ConstVec = Eigen::Map<const Eigen::VectorXd>;
+  using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
+  using RowMajorX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+  void frame_jacobians(const Handle & h, Worker & w, Eigen::Index p, double * out)
+  {
+    const Eigen::Index nv = h.model.nv, n_frames = static_cast<Eigen::Index>(h.frames.size());
+    for (Eigen::Index f = 0; f < n_frames; ++f)
+    {
+      w.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
+      pinocchio::getFrameJacobian(h.model, w.data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+      Eigen::Map<RowMajor6x>(out + (p * n_frames + f) * 6 * nv, 6, nv) = w.frame_jacobian;
+    }
+  }
+
+  // Run body(worker, first, last) over [0, m) split into `threads` contiguous chunks (1: this thread only).
+  template<typename Body>
+  void parallel(const Handle & h, int m, int threads, Body body)
+  {
+    threads = std::max(1, std::min(threads, m));
+    std::vector<Worker> workers;
+    workers.reserve(static_cast<std::size_t>(threads));
+    for (int t = 0; t < threads; ++t)
+      workers.emplace_back(h.model);
+    std::vector<std::thread> pool;
+    std::vector<std::exception_ptr> failures(static_cast<std::size_t>(threads));
+    const int chunk = (m + threads - 1) / threads;
+    for (int t = 0; t < threads; ++t)
+    {
+      const int first = t * chunk, last = std::min(m, first + chunk);
+      auto run = [&, t, first, last]() {
+        try
+        {
+          body(workers[static_cast<std::size_t>(t)], first, last);
+        }
+        catch (...)
+        {
+          failures[static_cast<std::size_t>(t)] = std::current_exception();
+        }
+      };
+      if (t + 1 == threads)
+        run();
+      else
+        pool.emplace_back(run);
+    }
+    for (auto & thread : pool)
+      thread.join();
+    for (auto & failure : failures)
+      if (failure)
+        std::rethrow_exception(failure);
+  }
 
   void set_error(char * error, int size, const char * message)
   {
@@ -145,6 +213,117 @@ __attribute__((visibility("default"))) int rnea2_evaluate(
         Eigen::Map<RowMajor6x>(frame_jacobians + (p * n_frames + f) * 6 * nv, 6, nv) = h.frame_jacobian;
       }
     }
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points: τ = rnea(q, v, a) (m, nv); ∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a (m, nv, nv), row-major [p][i][j] =
+// ∂τ_i/∂x_j, M symmetric (both triangles); and the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv).
+// The points are split over `threads` threads. Returns 0, or 1 with the reason in `error`.
+__attribute__((visibility("default"))) int rnea2_first_order(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  double * tau,
+  double * dtau_dq,
+  double * dtau_dv,
+  double * mass,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv), ap(a + p * nv, nv);
+        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) = pinocchio::rnea(h.model, w.data, qp, vp, ap);
+        w.data.dtau_dq.setZero();
+        w.data.dtau_dv.setZero();
+        w.data.M.setZero();
+        pinocchio::computeRNEADerivatives(h.model, w.data, qp, vp, ap);
+        w.data.M.triangularView<Eigen::StrictlyLower>() = w.data.M.transpose().triangularView<Eigen::StrictlyLower>();
+        Eigen::Map<RowMajorX>(dtau_dq + p * nv * nv, nv, nv) = w.data.dtau_dq;
+        Eigen::Map<RowMajorX>(dtau_dv + p * nv * nv, nv, nv) = w.data.dtau_dv;
+        Eigen::Map<RowMajorX>(mass + p * nv * nv, nv, nv) = w.data.M;
+        // computeRNEADerivatives leaves data.oMi and data.J at q: all getFrameJacobian reads
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points and weights w (m, nv): the weighted second derivatives of RNEA,
+// W_qq[j][k] = Σ_i w_i ∂²τ_i/∂q_j∂q_k, W_vv (v, v), W_qv[j][k] (q_j, v_k), W_aq[j][k] (a_j, q_k), each
+// (m, nv, nv) row-major — the contraction Σ_i w_i T(i, j, k) of the tensors of rnea2_evaluate — and the
+// frames' Jacobians as there. The points are split over `threads` threads. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_weighted(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  const double * weights,
+  double * w_qq,
+  double * w_vv,
+  double * w_qv,
+  double * w_aq,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv, n2 = nv * nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      pinocchio::Data & data = w.data;
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        data.d2tau_dqdq.setZero(); // Pinocchio's precondition (see rnea2_evaluate)
+        data.d2tau_dvdv.setZero();
+        data.d2tau_dqdv.setZero();
+        data.d2tau_dadq.setZero();
+        pinocchio::ComputeRNEASecondOrderDerivatives(
+          h.model, data, ConstVec(q + p * nq, nq), ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv),
+          data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
+        const double * wp = weights + p * nv;
+        double * outs[4] = {w_qq + p * n2, w_vv + p * n2, w_qv + p * n2, w_aq + p * n2};
+        const pinocchio::Data::Tensor3x * tensors[4] = {
+          &data.d2tau_dqdq, &data.d2tau_dvdv, &data.d2tau_dqdv, &data.d2tau_dadq};
+        for (int t = 0; t < 4; ++t)
+        {
+          const auto & tensor = *tensors[t];
+          for (Eigen::Index j = 0; j < nv; ++j)
+            for (Eigen::Index k = 0; k < nv; ++k)
+            {
+              double sum = 0.0;
+              for (Eigen::Index i = 0; i < nv; ++i)
+                sum += wp[i] * tensor(i, j, k);
+              outs[t][j * nv + k] = sum;
+            }
+        }
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
     return 0;
   }
   catch (const std::exception & e)

@@ -68,7 +68,7 @@ def channel_indices(ocp: GaitOcp, cid: ChannelId) -> np.ndarray:
 
 def force_indices(ocp: GaitOcp) -> np.ndarray:
     """(6, M) indices of the contact forces (in units of the weight) in x; −1 for a swinging foot."""
-    return _indices(ocp, ocp.points.forces, ROBOT.weight_N)
+    return _indices(ocp, ocp.force_variables, ROBOT.weight_N)
 
 
 def set_channel(ocp: GaitOcp, x: np.ndarray, cid: ChannelId, phys: np.ndarray) -> np.ndarray:
@@ -90,8 +90,7 @@ def set_forces(ocp: GaitOcp, x: np.ndarray, forces: np.ndarray) -> np.ndarray:
 
 def point_forces(ocp: GaitOcp, x: np.ndarray) -> np.ndarray:
     """(M, 3, 2) contact forces at the constraint points."""
-    fn = ca.Function("forces", [ocp.x], [ocp.points.forces])
-    return np.array(fn(x)).reshape(3, 2, -1).transpose(2, 0, 1)
+    return ocp.values(x, ocp.points.forces)[0].reshape(3, 2, -1).transpose(2, 0, 1)
 
 
 def point_trajectory(ocp: GaitOcp, x: np.ndarray) -> Trajectory:

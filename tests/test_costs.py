@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -66,13 +65,15 @@ def test_tau_sq_of_the_warm_start_is_the_baselines(case):
 
 def test_objective_is_the_weighted_sum_normalised_at_the_warm_start(case):
     ocp, xc, _ = case
-    f = ca.Function("f", [ocp.x], [ocp.f])
-    assert float(f(ocp.x0)) == pytest.approx(1.0, rel=1e-12)
+    def f(x):
+        return ocp.values(x, ocp.f)[0].item()
+
+    assert f(ocp.x0) == pytest.approx(1.0, rel=1e-12)
     w = ocp.cfg.ocp.weights
     terms = ocp.cost_terms(xc)
     assert set(terms) == {"tau_sq", "energy", "acc_reg"}
     raw = w.tau_sq * terms["tau_sq"] + w.energy * terms["energy"] + w.acc_reg * terms["acc_reg"]
-    assert float(f(xc)) == pytest.approx(raw * ocp.objective_scale, rel=1e-12)
+    assert f(xc) == pytest.approx(raw * ocp.objective_scale, rel=1e-12)
 
 
 def test_terms_with_zero_weight_are_not_built():

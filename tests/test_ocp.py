@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -55,8 +54,7 @@ def test_resampling_reproduces_the_constraint_points(solved):
     """ocp.trajectory (numpy) and the NLP's symbolic points agree: the motion is the one that was optimised."""
     ocp, result = solved
     traj = point_trajectory(ocp, result.x)
-    fn = ca.Function("pts", [ocp.x], [ocp.points.q, ocp.points.v, ocp.points.a])
-    for name, value in zip("qva", fn(result.x)):
+    for name, value in zip("qva", ocp.values(result.x, [ocp.points.q, ocp.points.v, ocp.points.a])):
         np.testing.assert_allclose(getattr(traj, name), np.array(value).T, rtol=1e-9, atol=1e-9)
     tau = analyse_torques(ROBOT, traj, point_forces(ocp, result.x))
     assert np.abs(tau.base_residual).max() <= 1e-9  # dynamics with the optimiser's own forces
@@ -166,9 +164,9 @@ def test_peak_torque_epigraph_bounds_every_point_and_is_tight():
                 ipopt={"max_iter": 300})
     result = ocp.solve()
     assert result.status == "Solve_Succeeded"
-    tau = np.array(ca.Function("tau", [ocp.x], [ocp.points.tau])(result.x))
+    (tau,) = ocp.values(result.x, ocp.points.tau)
     peak = result.cost_terms["peak_tau"]
     assert np.abs(tau).max() <= peak + 1e-9
     assert np.abs(tau).max() == pytest.approx(peak, rel=1e-5)  # tight at the optimum
-    baseline_peak = np.abs(np.array(ca.Function("tau0", [ocp.x], [ocp.points.tau])(ocp.x0))).max()
+    baseline_peak = np.abs(ocp.values(ocp.x0, ocp.points.tau)[0]).max()
     assert peak < baseline_peak

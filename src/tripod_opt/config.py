@@ -121,7 +121,9 @@ class OcpConfig:
     start: str = "baseline"  # warm start
     zmp_buffer_m: float = 1e-4  # added to the ZMP margin at the constraint points so it holds between them
     limit_buffer_rad: float = 1e-3  # joint position limits tightened by this at the points, for the same reason
-    hessian: str = "exact"  # "exact" (finite differences of the analytical Jacobians) or "limited-memory"
+    hessian: str = "exact"  # "exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)
+    route: str = "lifted"  # "lifted": derivatives assembled point by point (ocp/lifted.py); "reference": CasADi
+    # differentiates the whole MX graph through the bridge's callbacks (the original route, slow, for comparison)
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     weights: WeightsConfig = field(default_factory=WeightsConfig)
@@ -296,6 +298,7 @@ def validate(cfg: Config) -> None:
     _require(o.start in ("baseline",), "ocp.start", f"unknown warm start {o.start!r} (allowed: baseline)")
     _require(o.hessian in ("exact", "limited-memory"), "ocp.hessian",
              f"must be 'exact' or 'limited-memory', got {o.hessian!r}")
+    _require(o.route in ("lifted", "reference"), "ocp.route", f"must be 'lifted' or 'reference', got {o.route!r}")
     _require(o.trunk.mode in ("paper", "free"), "ocp.trunk.mode", f"must be 'paper' or 'free', got {o.trunk.mode!r}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)

@@ -48,7 +48,7 @@ class Elastic:
         self.slacks.append((block, phases, slack))
 
     def objective(self, f: ca.MX) -> ca.MX:
-        total = ca.MX(0)
+        total = 0.0
         for _, _, slack in self.slacks:
             total = total + ca.sum1(slack)
         return OBJECTIVE_WEIGHT * f + self.penalty * total

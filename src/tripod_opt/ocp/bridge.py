@@ -215,6 +215,18 @@ class PointModel:
     def second_block_is_zero(self, wrt_first: int, wrt_second: int) -> bool:
         return (wrt_first, wrt_second) in self.zero_second_blocks
 
+    def values_and_jacobians(self, x: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Both at once (a model may share the work)."""
+        return self.values(x), self.jacobians(x)
+
+    def weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray) -> np.ndarray:
+        """(M, n, n) Σ_k w_k ∂²o_k/∂x∂x over all inputs stacked (n = Σ n_i), for weights w (M, n_out)."""
+        offsets = np.cumsum([0, *self.in_dims])
+        out = np.zeros((x[0].shape[0], offsets[-1], offsets[-1]))
+        for (i, j), block in self.second_derivatives(x).items():
+            out[:, offsets[i]:offsets[i + 1], offsets[j]:offsets[j + 1]] += np.einsum("mk,mkab->mab", w, block)
+        return out
+
     def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
         """(M, n_out, n_x, n_y) blocks ∂²o/∂x∂y, keyed (x, y); all points at once."""
         blocks: dict[tuple[int, int], np.ndarray] = {}
@@ -298,8 +310,14 @@ class InverseDynamics(PointModel):
                 for i, frame in enumerate(feet):
                     jac[j, i] = frame_jacobian(model, data, frame, WORLD_ALIGNED)
         mass = np.triu(mass) + np.swapaxes(np.triu(mass, 1), 1, 2)  # Pinocchio fills the upper triangle only
-        d_q -= _force_weighted_point_hessian(jac, f.reshape(m_count, len(feet), 2))
-        d_f = -jac[:, :, :2, :].transpose(0, 3, 1, 2).reshape(m_count, nv, 2 * len(feet))
+        return self._with_contact(d_q, d_v, mass, jac, f)
+
+    def _with_contact(self, d_q: np.ndarray, d_v: np.ndarray, mass: np.ndarray, jac: np.ndarray,
+                      f: np.ndarray) -> list[np.ndarray]:
+        """The Jacobian blocks of τ_full from RNEA's (∂τ/∂q, ∂τ/∂v, M) and the feet's frame Jacobians (M, F, 6, nv)."""
+        m_count, nv, feet = d_q.shape[0], self.model.nv, len(self.feet)
+        d_q = d_q - _force_weighted_point_hessian(jac, f.reshape(m_count, feet, 2))
+        d_f = -jac[:, :, :2, :].transpose(0, 3, 1, 2).reshape(m_count, nv, 2 * feet)
         return [d_q, d_v, mass, d_f]
 
     def exact_second_blocks(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
@@ -499,6 +517,7 @@ class PinocchioBridge:
         check_same_dynamics(robot.model, self.model, robot.foot_frame_ids)
         self.stats = BridgeStats()
         self._callbacks: dict[tuple[str, int], PointwiseCallback] = {}
+        self._point_model: PointModel | None = None
 
     @property
     def total_mass_kg(self) -> float:
@@ -514,6 +533,16 @@ class PinocchioBridge:
                 f"{point_model.name}_{n_points}", point_model, n_points, self.stats, hessian=self.hessian
             )
         return self._callbacks[key]
+
+    def point_model(self) -> PointModel:
+        """The per-point inverse dynamics itself (values, Jacobians, second derivatives) on NumPy arrays,
+        for code that assembles its own derivatives (`lifted.py`): exact second derivatives when the
+        C++ library is built (`rnea_second_order`), else finite differences of the analytical Jacobians."""
+        if self._point_model is None:
+            from tripod_opt.ocp.rnea_second_order import SecondOrderInverseDynamics  # it builds on this module
+
+            self._point_model = SecondOrderInverseDynamics(self.model, self.robot.foot_frame_ids)
+        return self._point_model
 
     def inverse_dynamics(self, n_points: int) -> ca.Function:
         """(q, v, a, f) → τ_full (9 × M): rnea(q, v, a) − Σ_i J_foot_i(q)ᵀ f_i [N, N·m].

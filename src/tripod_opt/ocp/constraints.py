@@ -155,6 +155,9 @@ class ConstraintFamily:
     name: ClassVar[str] = ""  # its switch under [ocp.constraints]
     unit: ClassVar[str] = ""  # unit of its rows' values (and of the verification's violations)
     hard: ClassVar[bool] = False  # physics, not a requirement: the elastic diagnosis never relaxes it
+    # fields that may hold a CasADi symbol instead of a number: the OCP makes them NLP parameters, so a
+    # study can change them without rebuilding the solver (the family's code must be symbol-safe there)
+    PARAMETERS: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def from_config(cls, cfg: Config, robot: Robot, gait: Gait) -> ConstraintFamily:
@@ -261,6 +264,7 @@ class Zmp(ConstraintFamily):
 
     name: ClassVar[str] = "zmp"
     unit: ClassVar[str] = "N·m"
+    PARAMETERS: ClassVar[tuple[str, ...]] = ("margin_m",)
 
     @classmethod
     def from_config(cls, cfg: Config, robot: Robot, gait: Gait) -> Zmp:
@@ -283,7 +287,7 @@ class Zmp(ConstraintFamily):
             fb = pts.forces[2 * ib : 2 * ib + 2, cols]
             cross_b = ca.DM(sigma).T * _cross(d, fb)
             cross_total = ca.DM(sigma).T * _cross(d, fa + fb)
-            ratio = ca.DM(margin / length).T
+            ratio = margin * ca.DM(1.0 / length).T  # margin may be an NLP parameter
             rows = ca.vertcat(cross_b - ratio * cross_total, (1 - ratio) * cross_total - cross_b, cross_total)
             static = length * weight * np.abs(np.cos(np.arctan2(d[:, 1], d[:, 0])))
             lower = np.column_stack([np.zeros(cols.size), np.zeros(cols.size), 0.01 * static]).ravel()

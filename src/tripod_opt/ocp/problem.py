@@ -24,6 +24,7 @@ objective is divided by its value at the warm start.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -47,6 +48,7 @@ from tripod_opt.ocp.constraints import (
     is_enabled,
 )
 from tripod_opt.ocp.costs import CostRows, cost_terms
+from tripod_opt.ocp.lifted import N_U, N_Z, Lift, LiftedNlp, nlp_functions
 from tripod_opt.ocp.points import Points, TrunkEnds
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
@@ -65,15 +67,16 @@ SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 @dataclass
 class Variables:
-    """Decision variables as named scaled matrices, collected in order."""
+    """Decision variables as named scaled matrices, collected in order (CasADi MX or SX symbols)."""
 
+    kind: type = ca.MX
     syms: list = field(default_factory=list)
     lower: list = field(default_factory=list)
     upper: list = field(default_factory=list)
     init: list = field(default_factory=list)
 
     def add(self, name: str, shape: tuple[int, int], lower, upper, init) -> ca.MX:
-        sym = ca.MX.sym(name, *shape)
+        sym = self.kind.sym(name, *shape)
         for store, value in ((self.lower, lower), (self.upper, upper), (self.init, init)):
             store.append(np.broadcast_to(np.asarray(value, dtype=float), shape).ravel(order="F"))
         self.syms.append(sym)
@@ -84,6 +87,29 @@ class Variables:
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return np.concatenate(self.lower), np.concatenate(self.upper), np.concatenate(self.init)
+
+
+@dataclass
+class Parameters:
+    """NLP parameters: numbers a study may change without rebuilding the solver (weights, margins, scale)."""
+
+    kind: type = ca.MX
+    names: list = field(default_factory=list)
+    syms: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+
+    def add(self, name: str, value: float):
+        sym = self.kind.sym(name)
+        self.names.append(name)
+        self.syms.append(sym)
+        self.values.append(float(value))
+        return sym
+
+    def vector(self):
+        return ca.vertcat(*self.syms) if self.syms else self.kind(0, 1)
+
+    def array(self) -> np.ndarray:
+        return np.array(self.values, dtype=float)
 
 
 @dataclass
@@ -197,20 +223,30 @@ class GaitOcp:
                  start: tuple[str, Motion] | None = None):
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
+        self.lifted = cfg.ocp.route == "lifted"
+        self.sym = ca.SX if self.lifted else ca.MX
+        self.params = Parameters(self.sym)
         self.transcription = Transcription(Scheme(cfg.ocp.scheme), cfg.ocp.nodes_per_phase,
                                            cfg.ocp.points_per_interval)
-        self.families = build_families(cfg, robot, gait, catalogue)
-        self.enabled = tuple(f for f in self.families if is_enabled(cfg, f))
+        self.families = build_families(cfg, robot, gait, catalogue)  # numbers: what the verification checks
+        self.enabled = tuple(self._parametrised(f) for f in self.families if is_enabled(cfg, f))
         self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.grid = self.transcription.points(gait)
         self.guess = self._initial_guess(start)
-        variables, rows = Variables(), Rows()
+        variables, rows = Variables(self.sym), Rows()
         self.channels = self._add_channels(variables)
         self.points = self._add_points(variables)
         self.blocks = self._add_constraints(variables, rows)
         objective = self._add_objective(variables, rows)
         self._finish(variables, rows, objective)
+
+    def _parametrised(self, family: ConstraintFamily) -> ConstraintFamily:
+        """The family with its PARAMETERS fields replaced by NLP parameters holding their values."""
+        if not family.PARAMETERS:
+            return family
+        return dataclasses.replace(family, **{
+            name: self.params.add(f"{family.name}.{name}", getattr(family, name)) for name in family.PARAMETERS})
 
     # --- step 0: the warm start ------------------------------------------------------------
 
@@ -276,21 +312,17 @@ class GaitOcp:
             return self.channels[ChannelId()].at(times)
         return tuple(ca.DM(x.T) for x in self.gait.paper_trunk_path(times))
 
-    def _add_points(self, variables: Variables) -> Points:
+    def _free_parts(self, variables: Variables) -> list[list]:
+        """Per phase, the free parts of the motion at its points as expressions of x: [trunk pose, rate,
+        acceleration (3, m) each; swing q, v, a (2, m) each, zeros in a transfer phase; forces (6, m) [N],
+        zero rows for the swinging foot] — the point vector z of docs/optimisation.md, row by row."""
         weight = self.robot.weight_N
-        q_cols, v_cols, a_cols, f_cols = [], [], [], []
+        parts = []
         for phase in self.gait.phases:
             cols = self.grid.cols(phase.index)
             times, m = self.grid.t[cols], cols.size
-            pose, pose_d, pose_dd = self._trunk_at(times)
-            if phase.is_swing:
-                sq, sv, sa = self.channels[ChannelId(phase.index)].at(times)
-            else:
-                sq = sv = sa = ca.DM.zeros(2, m)
-            q, v, a = self._assemble_function(phase).map(m)(pose, pose_d, pose_dd, sq, sv, sa)
-            q_cols.append(q)
-            v_cols.append(v)
-            a_cols.append(a)
+            trunk = list(self._trunk_at(times))
+            swing = list(self.channels[ChannelId(phase.index)].at(times)) if phase.is_swing else [ca.DM.zeros(2, m)] * 3
             feet = []
             for i in range(3):
                 if phase.swing_leg == i + 1:
@@ -299,17 +331,64 @@ class GaitOcp:
                 init = self.guess.forces[cols, i, :].T / weight
                 lam = variables.add(f"force_phase{phase.index}_foot{i + 1}", (2, m), -np.inf, np.inf, init)
                 feet.append(weight * lam)
-            f_cols.append(ca.vertcat(*feet))
-        q, v, a, forces = (ca.hcat(c) for c in (q_cols, v_cols, a_cols, f_cols))
-        tau_full = self.bridge.inverse_dynamics(self.grid.size)(q, v, a, forces)
+            parts.append([*trunk, *swing, ca.vertcat(*feet)])
+        return parts
+
+    @staticmethod
+    def _stance_forces(phase: Phase, forces):
+        """The force rows of the stance feet, structural zeros for the swinging foot."""
+        zero = ca.DM.zeros(2, forces.shape[1])
+        return ca.vertcat(*[zero if phase.swing_leg == i + 1 else forces[2 * i : 2 * i + 2, :] for i in range(3)])
+
+    def _point_assembly(self, phase: Phase) -> ca.Function:
+        """z (21: trunk pose, rate, acceleration; swing q, v, a; forces) → u (33: q, v, a, f) at one point."""
+        z = ca.SX.sym("z", N_Z)
+        q, v, a = self._assemble_function(phase)(z[0:3], z[3:6], z[6:9], z[9:11], z[11:13], z[13:15])
+        return ca.Function(f"u_phase{phase.index}", [z], [ca.vertcat(q, v, a, self._stance_forces(phase, z[15:21]))])
+
+    def _assemble(self, parts: list[list]) -> tuple:
+        """(q, v, a, forces), each (·, M), from the free parts of every phase (stance legs by IK)."""
+        q_cols, v_cols, a_cols, f_cols = [], [], [], []
+        for phase, (pose, pose_d, pose_dd, sq, sv, sa, forces) in zip(self.gait.phases, parts):
+            q, v, a = self._assemble_function(phase).map(self.grid.cols(phase.index).size)(
+                pose, pose_d, pose_dd, sq, sv, sa)
+            q_cols.append(q)
+            v_cols.append(v)
+            a_cols.append(a)
+            f_cols.append(forces)
+        return tuple(ca.hcat(c) for c in (q_cols, v_cols, a_cols, f_cols))
+
+    def _add_points(self, variables: Variables) -> Points:
+        parts = self._free_parts(variables)
+        m_total = self.grid.size
+        if self.lifted:
+            # the lifted route: the rows see free symbols U = (q, v, a, f) and T = τ_full at every point;
+            # `lifted.py` evaluates z = B x + b, U = A(z) (the assembly, phase by phase) and T = τ_full(U)
+            # and chains the derivatives
+            zexpr = ca.vertcat(*[ca.hcat([ph[k] for ph in parts]) for k in range(7)])
+            u_sym = self.sym.sym("U", N_U, m_total)
+            q, v, a = u_sym[0:9, :], u_sym[9:18, :], u_sym[18:27, :]
+            forces = ca.hcat([self._stance_forces(phase, u_sym[27:33, self.grid.cols(phase.index)])
+                              for phase in self.gait.phases])
+            tau_full = self.sym.sym("T", 9, m_total)
+            ends = TrunkEnds(q[0:3, 0], v[0:3, 0], q[0:3, m_total - 1], v[0:3, m_total - 1])
+            self.force_variables = zexpr[15:21, :]
+            self.lift = Lift(zexpr=zexpr, u=u_sym, tau=tau_full,
+                             phases=tuple((int(self.grid.cols(ph.index)[0]), int(self.grid.cols(ph.index).size),
+                                           self._point_assembly(ph)) for ph in self.gait.phases))
+        else:
+            q, v, a, forces = self._assemble(parts)
+            self.force_variables = forces
+            tau_full = self.bridge.inverse_dynamics(m_total)(q, v, a, forces)
+            trunk_ends = self._trunk_at(np.array([0.0, self.gait.cycle_s]))
+            ends = TrunkEnds(trunk_ends[0][:, 0], trunk_ends[1][:, 0], trunk_ends[0][:, 1], trunk_ends[1][:, 1])
+            self.lift = None
         phase_of = self.grid.phase
-        ends = self._trunk_at(np.array([0.0, self.gait.cycle_s]))
         return Points(
             t=self.grid.t, phase=phase_of,
             swing_leg=np.array([self.gait.phases[p].swing_leg for p in phase_of]),
             footholds=np.stack([self.gait.phases[p].footholds_end_m for p in phase_of]),
-            q=q, v=v, a=a, tau_full=tau_full, forces=forces,
-            ends=TrunkEnds(ends[0][:, 0], ends[1][:, 0], ends[0][:, 1], ends[1][:, 1]),
+            q=q, v=v, a=a, tau_full=tau_full, forces=forces, ends=ends,
         )
 
     def node_variable_mask(self) -> np.ndarray:
@@ -351,20 +430,29 @@ class GaitOcp:
                 self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
         for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
             rows.add(expr, lo, hi)
-        return sum((getattr(weights, name) * term for name, term in self.terms.items()), ca.MX(0))
+        return sum((self.params.add(f"weight.{name}", getattr(weights, name)) * term
+                    for name, term in self.terms.items()), self.sym(0))
 
     def _finish(self, variables: Variables, rows: Rows, objective: ca.MX) -> None:
         self.x = variables.vector()
         self.lbx, self.ubx, self.x0 = variables.arrays()
         self.g = ca.vertcat(*rows.expr)
         self.lbg, self.ubg = np.concatenate(rows.lower), np.concatenate(rows.upper)
-        self._terms_fn = ca.Function("terms", [self.x], [ca.vertcat(*self.terms.values())])
-        scale_f = float(ca.Function("f0", [self.x], [objective])(self.x0))
-        self.objective_scale = 1.0 / scale_f if scale_f > 0 else 1.0
-        self.f = objective * self.objective_scale
+        scale = self.params.add("objective_scale", 1.0)  # set below: 1 / objective at the warm start
+        self.f = objective * scale
         if self.relaxation is not None:
             self.f = self.relaxation.objective(self.f)
-        self._blocks_fn = ca.Function("blocks", [self.x], [b.expr for b in self.blocks]) if self.blocks else None
+        self.p = self.params.vector()
+        self.nlp = None
+        if self.lifted:
+            self.nlp = LiftedNlp(self.x, self.lift, self.f, self.g, self.p, self.bridge.point_model(),
+                                 self.bridge.stats)
+        self.p0 = self.params.array()
+        raw = float(self.values(self.x0, objective)[0].item())
+        self.objective_scale = 1.0 / raw if raw > 0 else 1.0
+        self.params.values[-1] = self.objective_scale
+        self.p0 = self.params.array()
+        self._term_exprs = ca.vertcat(*self.terms.values())
 
     # --- solving ----------------------------------------------------------------------------
 
@@ -390,12 +478,20 @@ class GaitOcp:
         hook = None
         solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0}
         if progress is not None or should_stop is not None:
-            hook = _IterationHook(self.x.numel(), self.g.numel(), 0, progress, should_stop)
+            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size, progress, should_stop)
             solver_options["iteration_callback"] = hook
-        solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "f": self.f, "g": self.g}, solver_options)
+        if self.lifted:
+            functions = nlp_functions(self.nlp, self.p0.size)  # held until the solve returns
+            solver_options.update({k: functions[k] for k in ("grad_f", "jac_g", "hess_lag")})
+            # the multipliers come from IPOPT itself: CasADi would otherwise differentiate the NLP callback
+            solver_options.update({"calc_lam_p": False, "calc_lam_x": False, "no_nlp_grad": True})
+            solver = ca.nlpsol("gait_ocp", "ipopt", functions["fg"], solver_options)
+        else:
+            solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "p": self.p, "f": self.f, "g": self.g},
+                               solver_options)
         self.bridge.stats.reset()
         start = time.perf_counter()
-        sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, **start_args)
+        sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -416,15 +512,13 @@ class GaitOcp:
         )
 
     def cost_terms(self, x: np.ndarray) -> dict[str, float]:
-        values = np.array(self._terms_fn(x)).ravel()
+        values = self.values(x, self._term_exprs)[0].ravel()
         return {name: float(v) for name, v in zip(self.terms, values)}
 
     def block_values(self, x: np.ndarray) -> list[np.ndarray]:
-        if self._blocks_fn is None:
+        if not self.blocks:
             return []
-        out = self._blocks_fn(x)
-        out = out if isinstance(out, (list, tuple)) else [out]
-        return [np.array(v).ravel() for v in out]
+        return [v.ravel() for v in self.values(x, [b.expr for b in self.blocks])]
 
     def violations(self, x: np.ndarray) -> dict[str, float]:
         """Largest physical bound violation per family at the constraint points (0 when satisfied)."""
@@ -434,10 +528,17 @@ class GaitOcp:
                                       0.0)
         return worst
 
-    def values(self, x: np.ndarray, expr: ca.MX | list[ca.MX]) -> list[np.ndarray]:
-        """Numeric values of expressions of the decision vector at x."""
+    def values(self, x: np.ndarray, expr, p: np.ndarray | None = None) -> list[np.ndarray]:
+        """Numeric values of expressions of the NLP (of x, the parameters, and on the lifted route of the
+        point vectors Z and τ_full T, which are evaluated at x) at x."""
         exprs = expr if isinstance(expr, list) else [expr]
-        out = ca.Function("values", [self.x], exprs)(x)
+        p = self.p0 if p is None else p
+        if not self.lifted:
+            out = ca.Function("values", [self.x, self.p], exprs)(x, p)
+        else:
+            state = self.nlp.state(x, p)
+            fn = ca.Function("values", [self.x, ca.vec(self.lift.u), ca.vec(self.lift.tau), self.p], exprs)
+            out = fn(x, state.u.ravel(), state.tau.ravel(), p)
         out = out if isinstance(out, (list, tuple)) else [out]
         return [np.array(v) for v in out]
 

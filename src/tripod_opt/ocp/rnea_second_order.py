@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import os
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ import pinocchio as pin
 from tripod_opt.ocp.bridge import InverseDynamics, _cross
 
 LIBRARY_PATH = Path(__file__).with_name("_rnea2.so")
+THREADS = max(1, min(2, os.cpu_count() or 1))  # points are independent: the library splits them over threads
 _ERROR_SIZE = 1024
 _DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 
@@ -58,6 +60,11 @@ def _load(path: Path) -> ctypes.CDLL | str:
         lib.rnea2_dims.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)]
         lib.rnea2_evaluate.restype = ctypes.c_int
         lib.rnea2_evaluate.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p, ctypes.c_int]
+        for name, n_arrays in (("rnea2_first_order", 8), ("rnea2_weighted", 9)):
+            fn = getattr(lib, name)
+            fn.restype = ctypes.c_int
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * n_arrays, ctypes.c_int, ctypes.c_char_p,
+                           ctypes.c_int]
     except AttributeError as error:  # an old or foreign library under that name
         return f"{path.name} lacks a symbol: {error}"
     return lib
@@ -211,6 +218,50 @@ class SecondOrderInverseDynamics(InverseDynamics):
             (0, 3): d_qf,
             (3, 0): np.swapaxes(d_qf, 2, 3),
         }
+
+    def _call(self, name: str, *arrays: np.ndarray) -> None:
+        error = ctypes.create_string_buffer(_ERROR_SIZE)
+        status = getattr(self._lib, name)(self._handle, arrays[0].shape[0], *arrays, THREADS, error, _ERROR_SIZE)
+        if status != 0:
+            raise RuntimeError(f"{name} failed: {error.value.decode(errors='replace')}")
+
+    def values_and_jacobians(self, x: list[np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """τ_full and its Jacobian blocks from one pass of the library per point (Python's loop without it)."""
+        if self._handle is None:
+            return super().values_and_jacobians(x)
+        q, v, a, f = (np.ascontiguousarray(xi, dtype=np.float64) for xi in x)
+        m_count, nv = q.shape[0], self.model.nv
+        tau = np.empty((m_count, nv))
+        d_q, d_v, mass = (np.empty((m_count, nv, nv)) for _ in range(3))
+        jac = np.empty((m_count, len(self.feet), 6, nv))
+        self._call("rnea2_first_order", q, v, a, tau, d_q, d_v, mass, jac)
+        tau_full = tau - np.einsum("mick,mic->mk", jac[:, :, :2], f.reshape(m_count, len(self.feet), 2))
+        return tau_full, self._with_contact(d_q, d_v, mass, jac, f)
+
+    def weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray) -> np.ndarray:
+        """Σ_k w_k ∇²τ_full,k (M, 33, 33): RNEA's part contracted inside the library, the contact part here."""
+        if self._handle is None:
+            return super().weighted_second_derivatives(x, w)
+        q, v, a, f = (np.ascontiguousarray(xi, dtype=np.float64) for xi in x)
+        w = np.ascontiguousarray(w, dtype=np.float64)
+        m_count, nv = q.shape[0], self.model.nv
+        w_qq, w_vv, w_qv, w_aq = (np.empty((m_count, nv, nv)) for _ in range(4))
+        jac = np.empty((m_count, len(self.feet), 6, nv))
+        self._call("rnea2_weighted", q, v, a, w, w_qq, w_vv, w_qv, w_aq, jac)
+        contact_qq, contact_qf = contact_second_derivatives(jac, f.reshape(m_count, len(self.feet), 2))
+        n_f = 2 * len(self.feet)
+        out = np.zeros((m_count, 3 * nv + n_f, 3 * nv + n_f))
+        q_, v_, a_, f_ = slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 3 * nv), slice(3 * nv, 3 * nv + n_f)
+        out[:, q_, q_] = w_qq - np.einsum("mk,mkab->mab", w, contact_qq)
+        out[:, v_, v_] = w_vv
+        out[:, q_, v_] = w_qv
+        out[:, v_, q_] = w_qv.transpose(0, 2, 1)
+        out[:, a_, q_] = w_aq
+        out[:, q_, a_] = w_aq.transpose(0, 2, 1)
+        qf = -np.einsum("mk,mkab->mab", w, contact_qf)  # τ_full = rnea − Σ Jᵀf
+        out[:, q_, f_] = qf
+        out[:, f_, q_] = qf.transpose(0, 2, 1)
+        return out
 
     def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:
         """Exact blocks with the library, else the bridge's finite differences (`InverseDynamics`)."""
