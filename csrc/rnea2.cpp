@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/algorithm/rnea-derivatives.hpp"
 #include "pinocchio/algorithm/rnea-second-order-derivatives.hpp"
@@ -112,6 +113,59 @@ namespace
       for (Eigen::Index j = 0; j < n; ++j)
         for (Eigen::Index k = 0; k < n; ++k)
           out[(i * n + j) * n + k] = tensor(i, j, k);
+  }
+} // namespace
+
+namespace
+{
+  // Σ_k w_k ∂²c_k/∂q_a∂q_b and Σ_k w_k ∂²c_k/∂q_a∂f_(i,c) of the contact term c(q, f) = Σ_i J_i(q)ᵀ f_i
+  // (J_i the (x, y) rows of foot i's LOCAL_WORLD_ALIGNED Jacobian, f_i its world (x, y) force), from the
+  // feet's 6×nv Jacobians (rows 0–2 linear, 3–5 angular) of one point (row-major in `jac`).
+  // For a chain with joint indices increasing outwards and Euclidean coordinates (v = q̇), the point
+  // derivatives are ∂²p/∂q_a∂q_b = ω_min(a,b) × J_max(a,b) and ∂³p/∂q_a∂q_b∂q_c = ω_s1 × (ω_s2 × J_s3) with
+  // (s1 ≤ s2 ≤ s3) = sorted(a, b, c) (src/tripod_opt/ocp/rnea_second_order.py has the derivation), so
+  // ∂²c_k/∂q_a∂q_b = Σ_i (f_i × ω_s1)·(ω_s2 × J_s3), s = sorted(k, a, b), and ∂²c_k/∂q_a∂f_ic = (ω_min × J_max)_c.
+  void weighted_contact(const double * jac, const double * f, const double * w, Eigen::Index nv, int n_feet,
+                        double * out_qq, double * out_qf)
+  {
+    using V3 = Eigen::Vector3d;
+    auto lin = [&](int i, Eigen::Index col) { return V3(jac[(i * 6 + 0) * nv + col], jac[(i * 6 + 1) * nv + col],
+                                                        jac[(i * 6 + 2) * nv + col]); };
+    auto ang = [&](int i, Eigen::Index col) { return V3(jac[(i * 6 + 3) * nv + col], jac[(i * 6 + 4) * nv + col],
+                                                        jac[(i * 6 + 5) * nv + col]); };
+    std::fill(out_qq, out_qq + nv * nv, 0.0);
+    std::fill(out_qf, out_qf + nv * 2 * n_feet, 0.0);
+    std::vector<V3> turned(static_cast<std::size_t>(nv));   // f_i × ω_x
+    std::vector<V3> inner(static_cast<std::size_t>(nv * nv)); // ω_y × J_z
+    for (int i = 0; i < n_feet; ++i)
+    {
+      const V3 force(f[2 * i], f[2 * i + 1], 0.0);
+      for (Eigen::Index x = 0; x < nv; ++x)
+        turned[static_cast<std::size_t>(x)] = force.cross(ang(i, x));
+      for (Eigen::Index y = 0; y < nv; ++y)
+        for (Eigen::Index z = 0; z < nv; ++z)
+          inner[static_cast<std::size_t>(y * nv + z)] = ang(i, y).cross(lin(i, z));
+      for (Eigen::Index a = 0; a < nv; ++a)
+        for (Eigen::Index b = 0; b < nv; ++b)
+        {
+          double sum = 0.0;
+          for (Eigen::Index k = 0; k < nv; ++k)
+          {
+            Eigen::Index s[3] = {k, a, b};
+            std::sort(s, s + 3);
+            sum += w[k] * turned[static_cast<std::size_t>(s[0])].dot(inner[static_cast<std::size_t>(s[1] * nv + s[2])]);
+          }
+          out_qq[a * nv + b] += sum;
+        }
+      for (Eigen::Index a = 0; a < nv; ++a)
+        for (int c = 0; c < 2; ++c)
+        {
+          double sum = 0.0;
+          for (Eigen::Index k = 0; k < nv; ++k)
+            sum += w[k] * inner[static_cast<std::size_t>(std::min(k, a) * nv + std::max(k, a))](c);
+          out_qf[a * 2 * n_feet + 2 * i + c] = sum;
+        }
+    }
   }
 } // namespace
 
@@ -259,6 +313,52 @@ __attribute__((visibility("default"))) int rnea2_first_order(
         Eigen::Map<RowMajorX>(mass + p * nv * nv, nv, nv) = w.data.M;
         // computeRNEADerivatives leaves data.oMi and data.J at q: all getFrameJacobian reads
         frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points, forces f (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term
+// c = Σ_i J_iᵀ f_i (see weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames),
+// row-major. Returns 0, or 1 with the reason in `error`.
+__attribute__((visibility("default"))) int rnea2_weighted_contact(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * f,
+  const double * weights,
+  double * c_qq,
+  double * c_qf,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    const int n_feet = static_cast<int>(h.frames.size());
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      std::vector<double> jac(static_cast<std::size_t>(n_feet * 6 * nv));
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        pinocchio::computeJointJacobians(h.model, w.data, ConstVec(q + p * nq, nq));
+        pinocchio::updateFramePlacements(h.model, w.data);
+        for (int i = 0; i < n_feet; ++i)
+        {
+          w.frame_jacobian.setZero();
+          pinocchio::getFrameJacobian(h.model, w.data, h.frames[static_cast<std::size_t>(i)],
+                                      pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+          Eigen::Map<RowMajor6x>(jac.data() + i * 6 * nv, 6, nv) = w.frame_jacobian;
+        }
+        weighted_contact(jac.data(), f + p * 2 * n_feet, weights + p * nv, nv, n_feet, c_qq + p * nv * nv,
+                         c_qf + p * nv * 2 * n_feet);
       }
     });
     return 0;

@@ -249,3 +249,23 @@ def test_a_broken_library_file_is_reported_not_raised(robot, model, tmp_path):
     fallback = SecondOrderInverseDynamics(model, robot.foot_frame_ids, library_path=broken)
     assert not fallback.exact and "not loadable" in fallback.reason
     assert SecondOrderInverseDynamics.unavailable_reason(broken) == fallback.reason
+
+
+@needs_library
+@pytest.mark.parametrize("threads", [1, 2])
+def test_weighted_and_first_order_library_routes_equal_the_python_ones(robot, model, exact, threads, monkeypatch):
+    """The library's one-pass routes (τ and its Jacobian; Σ_k w_k ∇²τ_k with the contact term contracted in C++)
+    against the Python loop and against the contraction of the tensor blocks checked above; threads split points."""
+    import tripod_opt.ocp.rnea_second_order as module
+
+    monkeypatch.setattr(module, "THREADS", threads)
+    x = random_state(7, seed=21)
+    w = np.random.default_rng(22).normal(size=(7, 9))
+    values, jacobians = exact.values_and_jacobians(x)
+    np.testing.assert_allclose(values, InverseDynamics.values(exact, x), rtol=0, atol=1e-13)
+    for got, expected in zip(jacobians, InverseDynamics.jacobians(exact, x)):
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    weighted = exact.weighted_second_derivatives(x, w)
+    from_blocks = InverseDynamics.weighted_second_derivatives(exact, x, w)  # contracts exact_second_derivatives
+    assert np.abs(weighted - from_blocks).max() <= 1e-12 * np.abs(from_blocks).max()
+    np.testing.assert_allclose(weighted, weighted.transpose(0, 2, 1), atol=1e-12)  # a Hessian is symmetric

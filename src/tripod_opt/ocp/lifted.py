@@ -177,6 +177,7 @@ class LiftedNlp:
             mask = (rows >= r0) & (rows < r0 + nr * m) & (cols >= c0) & (cols < c0 + nc * m)
             sp = ca.Sparsity.triplet(nr * m, nc * m, (rows[mask] - r0).tolist(), (cols[mask] - c0).tolist())
             self._h_parts[key] = (mask, _Blocks(sp, m, nr, nc, f"Φ_{key}"))
+        self._has_ut = bool(self._h_parts["ut"][0].any())
         self._jacobian_plan(gx, gu, gt)
         self._hessian_plan()
         self._cache: _State | None = None
@@ -351,13 +352,15 @@ class LiftedNlp:
         h_vals, grad_ut = self._hess_fn(s.x, s.u, s.tau, s.p, lam_f, lam_g)
         uu, ut, tt = (blocks.dense(h_vals[mask]) for mask, blocks in (self._h_parts[k] for k in ("uu", "ut", "tt")))
         phi_u, phi_t = grad_ut[:N_U * m].reshape(m, N_U), grad_ut[N_U * m:].reshape(m, N_T)
-        j = s.jac_u
-        cross = np.matmul(ut, j)
-        q = uu + cross + cross.transpose(0, 2, 1) + np.matmul(j.transpose(0, 2, 1), np.matmul(tt, j))
+        j, a_z, k_z = s.jac_u, s.a_z, s.k_z
         start = time.perf_counter()
-        q += self.point_model.weighted_second_derivatives(s.bridge_inputs, phi_t)
+        q = uu + self.point_model.weighted_second_derivatives(s.bridge_inputs, phi_t)
         self._timed(2, start)
-        h = np.matmul(s.a_z.transpose(0, 2, 1), np.matmul(q, s.a_z))
+        # A_zᵀ (Jᵀ Φ_TT J) A_z = Kᵀ Φ_TT K with K = J A_z: through the 9 torques, not the 33 inputs
+        h = np.matmul(a_z.transpose(0, 2, 1), np.matmul(q, a_z)) + np.matmul(k_z.transpose(0, 2, 1), np.matmul(tt, k_z))
+        if self._has_ut:  # Φ_UT: terms mixing motion and torque (the energy)
+            cross = np.matmul(np.matmul(a_z.transpose(0, 2, 1), ut), k_z)
+            h += cross + cross.transpose(0, 2, 1)
         h += self._curv_of(s.z, phi_u + np.einsum("mku,mk->mu", j, phi_t))
         local = h.ravel()[self._h_local] * self.b_vals[self._h_b[0]] * self.b_vals[self._h_b[1]]
         return np.bincount(self._h_out, weights=local, minlength=self.hess_sparsity.nnz())

@@ -60,7 +60,7 @@ def _load(path: Path) -> ctypes.CDLL | str:
         lib.rnea2_dims.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)]
         lib.rnea2_evaluate.restype = ctypes.c_int
         lib.rnea2_evaluate.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p, ctypes.c_int]
-        for name, n_arrays in (("rnea2_first_order", 8), ("rnea2_weighted", 9)):
+        for name, n_arrays in (("rnea2_first_order", 8), ("rnea2_weighted", 9), ("rnea2_weighted_contact", 5)):
             fn = getattr(lib, name)
             fn.restype = ctypes.c_int
             fn.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * n_arrays, ctypes.c_int, ctypes.c_char_p,
@@ -248,17 +248,18 @@ class SecondOrderInverseDynamics(InverseDynamics):
         w_qq, w_vv, w_qv, w_aq = (np.empty((m_count, nv, nv)) for _ in range(4))
         jac = np.empty((m_count, len(self.feet), 6, nv))
         self._call("rnea2_weighted", q, v, a, w, w_qq, w_vv, w_qv, w_aq, jac)
-        contact_qq, contact_qf = contact_second_derivatives(jac, f.reshape(m_count, len(self.feet), 2))
         n_f = 2 * len(self.feet)
+        c_qq, c_qf = np.empty((m_count, nv, nv)), np.empty((m_count, nv, n_f))
+        self._call("rnea2_weighted_contact", q, f, w, c_qq, c_qf)
         out = np.zeros((m_count, 3 * nv + n_f, 3 * nv + n_f))
         q_, v_, a_, f_ = slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 3 * nv), slice(3 * nv, 3 * nv + n_f)
-        out[:, q_, q_] = w_qq - np.einsum("mk,mkab->mab", w, contact_qq)
+        out[:, q_, q_] = w_qq - c_qq
         out[:, v_, v_] = w_vv
         out[:, q_, v_] = w_qv
         out[:, v_, q_] = w_qv.transpose(0, 2, 1)
         out[:, a_, q_] = w_aq
         out[:, q_, a_] = w_aq.transpose(0, 2, 1)
-        qf = -np.einsum("mk,mkab->mab", w, contact_qf)  # τ_full = rnea − Σ Jᵀf
+        qf = -c_qf  # τ_full = rnea − Σ Jᵀf
         out[:, q_, f_] = qf
         out[:, f_, q_] = qf.transpose(0, 2, 1)
         return out
