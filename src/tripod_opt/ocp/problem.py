@@ -24,6 +24,7 @@ objective is divided by its value at the warm start.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable
@@ -447,12 +448,62 @@ class GaitOcp:
         if self.lifted:
             self.nlp = LiftedNlp(self.x, self.lift, self.f, self.g, self.p, self.bridge.point_model(),
                                  self.bridge.stats)
-        self.p0 = self.params.array()
-        raw = float(self.values(self.x0, objective)[0].item())
-        self.objective_scale = 1.0 / raw if raw > 0 else 1.0
-        self.params.values[-1] = self.objective_scale
-        self.p0 = self.params.array()
+        self._objective_raw = objective
+        self._value_functions: dict[str, ca.Function] = {}
+        self._solvers: dict[tuple, tuple] = {}
+        self.p0 = self._scaled(self.params.array())
+        self.objective_scale = float(self.p0[-1])
         self._term_exprs = ca.vertcat(*self.terms.values())
+
+    def _scaled(self, p: np.ndarray) -> np.ndarray:
+        """p with its last entry, the objective's scale, set to 1 / (objective at the warm start)."""
+        p = p.copy()
+        p[-1] = 1.0
+        raw = float(self.values(self.x0, self._objective_raw, p, key="objective")[0].item())
+        p[-1] = 1.0 / raw if raw > 0 else 1.0
+        return p
+
+    # --- the same NLP for another config -------------------------------------------------------
+
+    @staticmethod
+    def shape_key(cfg: Config) -> str:
+        """What decides the NLP's structure and constants: the config without the values that are NLP
+        parameters (the weights' values, the ZMP margin) or that only concern outputs and IPOPT's options."""
+        weights = cfg.ocp.weights
+        flags = dataclasses.replace(weights, **{f.name: float(getattr(weights, f.name) > 0)
+                                                for f in dataclasses.fields(weights)})
+        ocp = dataclasses.replace(cfg.ocp, weights=flags, ipopt={})
+        neutral = dataclasses.replace(cfg, ocp=ocp, stability=dataclasses.replace(cfg.stability, zmp_margin_m=0.0),
+                                      experiment=type(cfg.experiment)(), output=type(cfg.output)(), source="")
+        return repr(neutral)
+
+    def parameter_values(self, cfg: Config) -> np.ndarray:
+        """The NLP parameters of `cfg` (same shape as this problem's config): its weights, margins, and scale."""
+        if self.shape_key(cfg) != self.shape_key(self.cfg):
+            raise ValueError("parameter_values: the config has another NLP shape; build a new GaitOcp")
+        catalogue = tuple(type(f) for f in self.families)
+        families = {f.name: f for f in build_families(cfg, self.robot, self.gait, catalogue)}
+        values = []
+        for name in self.params.names:
+            group, _, field_name = name.partition(".")
+            if group == "weight":
+                values.append(getattr(cfg.ocp.weights, field_name))
+            elif group == "objective_scale":
+                values.append(1.0)
+            else:
+                values.append(getattr(families[group], field_name))
+        return self._scaled(np.array(values, dtype=float))
+
+    def with_config(self, cfg: Config) -> GaitOcp:
+        """This problem for another config of the same shape (`shape_key`): the built NLP and its solvers are
+        shared, only the parameter values, the families' numbers (for verification) and IPOPT's options change."""
+        p0 = self.parameter_values(cfg)
+        other = copy.copy(self)
+        other.cfg = cfg
+        other.families = build_families(cfg, self.robot, self.gait, tuple(type(f) for f in self.families))
+        other.p0 = p0
+        other.objective_scale = float(p0[-1])
+        return other
 
     # --- solving ----------------------------------------------------------------------------
 
@@ -463,11 +514,33 @@ class GaitOcp:
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
+    def _solver(self, options: dict, hooked: bool) -> tuple:
+        """nlpsol for these IPOPT options, built once and kept (with the callbacks it must outlive)."""
+        key = (repr(sorted(options.items())), hooked)
+        if key not in self._solvers:
+            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size, None, None) if hooked else None
+            solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0}
+            if hook is not None:
+                solver_options["iteration_callback"] = hook
+            functions = None
+            if self.lifted:
+                functions = nlp_functions(self.nlp, self.p0.size)
+                solver_options.update({k: functions[k] for k in ("grad_f", "jac_g", "hess_lag")})
+                # the multipliers come from IPOPT itself: CasADi would otherwise differentiate the NLP callback
+                solver_options.update({"calc_lam_p": False, "calc_lam_x": False, "no_nlp_grad": True})
+                solver = ca.nlpsol("gait_ocp", "ipopt", functions["fg"], solver_options)
+            else:
+                solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "p": self.p, "f": self.f, "g": self.g},
+                                   solver_options)
+            self._solvers[key] = (solver, hook, functions)
+        return self._solvers[key]
+
     def solve(self, warm: OcpResult | None = None, progress: Callable[[Iteration], None] | None = None,
               should_stop: Callable[[], bool] | None = None) -> OcpResult:
         """Solve with IPOPT from the warm start of the problem, or from `warm` (a result of the same NLP shape:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
-        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop)."""
+        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). The solver is built on the
+        first call and reused by the next ones (also by `with_config` copies)."""
         options = self.ipopt_options()
         start_args = {"x0": self.x0}
         if warm is not None:
@@ -475,20 +548,9 @@ class GaitOcp:
                 raise ValueError("warm start: the previous solution has another NLP shape")
             options = {**WARM_START_IPOPT, **options}
             start_args = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
-        hook = None
-        solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0}
-        if progress is not None or should_stop is not None:
-            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size, progress, should_stop)
-            solver_options["iteration_callback"] = hook
-        if self.lifted:
-            functions = nlp_functions(self.nlp, self.p0.size)  # held until the solve returns
-            solver_options.update({k: functions[k] for k in ("grad_f", "jac_g", "hess_lag")})
-            # the multipliers come from IPOPT itself: CasADi would otherwise differentiate the NLP callback
-            solver_options.update({"calc_lam_p": False, "calc_lam_x": False, "no_nlp_grad": True})
-            solver = ca.nlpsol("gait_ocp", "ipopt", functions["fg"], solver_options)
-        else:
-            solver = ca.nlpsol("gait_ocp", "ipopt", {"x": self.x, "p": self.p, "f": self.f, "g": self.g},
-                               solver_options)
+        solver, hook, _ = self._solver(options, hooked=progress is not None or should_stop is not None)
+        if hook is not None:
+            hook.progress, hook.should_stop, hook.count = progress, should_stop, 0
         self.bridge.stats.reset()
         start = time.perf_counter()
         sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
@@ -512,13 +574,13 @@ class GaitOcp:
         )
 
     def cost_terms(self, x: np.ndarray) -> dict[str, float]:
-        values = self.values(x, self._term_exprs)[0].ravel()
+        values = self.values(x, self._term_exprs, key="terms")[0].ravel()
         return {name: float(v) for name, v in zip(self.terms, values)}
 
     def block_values(self, x: np.ndarray) -> list[np.ndarray]:
         if not self.blocks:
             return []
-        return [v.ravel() for v in self.values(x, [b.expr for b in self.blocks])]
+        return [v.ravel() for v in self.values(x, [b.expr for b in self.blocks], key="blocks")]
 
     def violations(self, x: np.ndarray) -> dict[str, float]:
         """Largest physical bound violation per family at the constraint points (0 when satisfied)."""
@@ -528,16 +590,23 @@ class GaitOcp:
                                       0.0)
         return worst
 
-    def values(self, x: np.ndarray, expr, p: np.ndarray | None = None) -> list[np.ndarray]:
-        """Numeric values of expressions of the NLP (of x, the parameters, and on the lifted route of the
-        point vectors Z and τ_full T, which are evaluated at x) at x."""
+    def values(self, x: np.ndarray, expr, p: np.ndarray | None = None, key: str | None = None) -> list[np.ndarray]:
+        """Numeric values of expressions of the NLP (of x, the parameters, and on the lifted route of the point
+        motions U and torques T, which are evaluated at x) at x. `key` keeps the function for the next call."""
         exprs = expr if isinstance(expr, list) else [expr]
         p = self.p0 if p is None else p
+        fn = self._value_functions.get(key) if key is not None else None
+        if fn is None:
+            inputs = [self.x, self.p]
+            if self.lifted:
+                inputs = [self.x, ca.vec(self.lift.u), ca.vec(self.lift.tau), self.p]
+            fn = ca.Function("values", inputs, exprs)
+            if key is not None:
+                self._value_functions[key] = fn
         if not self.lifted:
-            out = ca.Function("values", [self.x, self.p], exprs)(x, p)
+            out = fn(x, p)
         else:
             state = self.nlp.state(x, p)
-            fn = ca.Function("values", [self.x, ca.vec(self.lift.u), ca.vec(self.lift.tau), self.p], exprs)
             out = fn(x, state.u.ravel(), state.tau.ravel(), p)
         out = out if isinstance(out, (list, tuple)) else [out]
         return [np.array(v) for v in out]
