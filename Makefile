@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test lint bench ext clean
 
-EXT_LIB := src/tripod_opt/ocp/_rnea2.so
+EXT_LIB := src/tripod_opt/model/_rnea2.so
 EXT_DEPS := $(VENV)/.ext-installed
 
 $(STAMP): pyproject.toml

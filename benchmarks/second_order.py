@@ -16,9 +16,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tripod_opt.model.native import SecondOrderInverseDynamics, contact_second_derivatives
+from tripod_opt.model.point_dynamics import InverseDynamics, split_planar_base
 from tripod_opt.model.robot import load_robot
-from tripod_opt.ocp.bridge import InverseDynamics, split_planar_base
-from tripod_opt.ocp.rnea_second_order import SecondOrderInverseDynamics, contact_second_derivatives
 
 N_POINTS = 246
 

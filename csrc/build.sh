@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Build the optional C++ library behind src/tripod_opt/rnea_second_order.py.
+# Build the optional C++ library behind src/tripod_opt/model/native.py.
 # Usage: csrc/build.sh PYTHON OUTPUT   (the Makefile's `ext` target calls it)
 # Exits non-zero with the reason on stderr; the caller decides whether that is fatal (`make` does not).
 set -euo pipefail

@@ -1,5 +1,5 @@
 // Exact second derivatives of RNEA for tripod_opt, behind a C ABI for ctypes
-// (src/tripod_opt/rnea_second_order.py): pin 4.1's Python bindings lack
+// (src/tripod_opt/model/native.py): pin 4.1's Python bindings lack
 // ComputeRNEASecondOrderDerivatives, the C++ library has it.
 //
 // The model arrives as Pinocchio's own text serialisation (pin.Model.saveToString),
@@ -10,13 +10,17 @@
 // variable is decided (and tested) on the Python side.
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "pinocchio/algorithm/crba.hpp"
 #include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/kinematics.hpp"
 #include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/algorithm/rnea-derivatives.hpp"
@@ -123,7 +127,7 @@ namespace
   // feet's 6×nv Jacobians (rows 0–2 linear, 3–5 angular) of one point (row-major in `jac`).
   // For a chain with joint indices increasing outwards and Euclidean coordinates (v = q̇), the point
   // derivatives are ∂²p/∂q_a∂q_b = ω_min(a,b) × J_max(a,b) and ∂³p/∂q_a∂q_b∂q_c = ω_s1 × (ω_s2 × J_s3) with
-  // (s1 ≤ s2 ≤ s3) = sorted(a, b, c) (src/tripod_opt/ocp/rnea_second_order.py has the derivation), so
+  // (s1 ≤ s2 ≤ s3) = sorted(a, b, c) (src/tripod_opt/model/native.py has the derivation), so
   // ∂²c_k/∂q_a∂q_b = Σ_i (f_i × ω_s1)·(ω_s2 × J_s3), s = sorted(k, a, b), and ∂²c_k/∂q_a∂f_ic = (ω_min × J_max)_c.
   void weighted_contact(const double * jac, const double * f, const double * w, Eigen::Index nv, int n_feet,
                         double * out_qq, double * out_qf)
@@ -421,6 +425,129 @@ __attribute__((visibility("default"))) int rnea2_weighted(
               outs[t][j * nv + k] = sum;
             }
         }
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// Constrained forward dynamics of m states with some feet pinned on the wall plane, for the forward
+// simulation (src/tripod_opt/checks/simulate.py has the model): per state, with M = crba(q), h = rnea(q, v, 0),
+// J_c the (x, y) rows of the stance feet's LOCAL_WORLD_ALIGNED Jacobians, γ = J̇_c v their classical
+// acceleration at a = 0, c the feet's (x, y) minus their targets and ċ = J_c v, solve
+//   [[M, J_cᵀ], [J_c, 0]] [a; −λ] = [u − h; −γ − 2ζω ċ − ω² c]
+// for the acceleration a (m, nv) and the forces λ (m, n_frames, 2) of the wall on the feet (zero for a
+// foot not in stance). `u` (m, nv) is the generalised force (joint torques, zero on the base); `stance`
+// (m, n_frames) holds 1 for a pinned foot, `targets` (m, n_frames, 2) where it is pinned. A singular
+// system (a state off the model's domain) gives NaN for that state. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_contact_forward(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * u,
+  const double * stance,
+  const double * targets,
+  const double * gains,  // (2,): ω [rad/s], ζ
+  double * acc,
+  double * forces,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    const int n_frames = static_cast<int>(h.frames.size());
+    const double omega = gains[0], zeta = gains[1];
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      pinocchio::Data & data = w.data;
+      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
+        std::vector<int> pinned;
+        for (int i = 0; i < n_frames; ++i)
+          if (stance[p * n_frames + i] != 0.0)
+            pinned.push_back(i);
+        const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
+        Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
+        Eigen::VectorXd rhs(nv + n);
+        pinocchio::crba(h.model, data, qp);
+        data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+        kkt.topLeftCorner(nv, nv) = data.M;
+        rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
+        pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
+        pinocchio::computeJointJacobians(h.model, data, qp);
+        pinocchio::updateFramePlacements(h.model, data);
+        for (std::size_t k = 0; k < pinned.size(); ++k)
+        {
+          const int i = pinned[k];
+          const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
+          w.frame_jacobian.setZero();
+          pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+          const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
+          kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
+          kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
+          const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
+            h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
+          const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
+                                    - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
+          const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
+          rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
+        }
+        // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
+        Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
+        Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
+                                                     : Eigen::VectorXd::Constant(nv + n, std::nan(""));
+        Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
+        std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
+        for (std::size_t k = 0; k < pinned.size(); ++k)
+          for (int c = 0; c < 2; ++c)
+            forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points: τ = rnea(q, v, a) (m, nv) and the frames' LOCAL_WORLD_ALIGNED Jacobians
+// (m, n_frames, 6, nv), row-major; the points split over `threads` threads. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_inverse(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  double * tau,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq);
+        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) =
+          pinocchio::rnea(h.model, w.data, qp, ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv));
+        pinocchio::computeJointJacobians(h.model, w.data, qp);
         frame_jacobians(h, w, p, frame_jacobian_out);
       }
     });

@@ -12,17 +12,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tripod_opt.model.robot import load_robot
-from tripod_opt.ocp.bridge import (
+from tripod_opt.model.native import SecondOrderInverseDynamics, contact_second_derivatives
+from tripod_opt.model.point_dynamics import (
     WORLD_ALIGNED,
-    BridgeStats,
     InverseDynamics,
-    PointwiseCallback,
     _force_weighted_point_hessian,
     _point_hessians,
     split_planar_base,
 )
-from tripod_opt.ocp.rnea_second_order import SecondOrderInverseDynamics, contact_second_derivatives
+from tripod_opt.model.robot import load_robot
+from tripod_opt.ocp.bridge import BridgeStats, PointwiseCallback
 
 needs_library = pytest.mark.skipif(
     not SecondOrderInverseDynamics.available(), reason=SecondOrderInverseDynamics.unavailable_reason()
@@ -256,7 +255,7 @@ def test_a_broken_library_file_is_reported_not_raised(robot, model, tmp_path):
 def test_weighted_and_first_order_library_routes_equal_the_python_ones(robot, model, exact, threads, monkeypatch):
     """The library's one-pass routes (τ and its Jacobian; Σ_k w_k ∇²τ_k with the contact term contracted in C++)
     against the Python loop and against the contraction of the tensor blocks checked above; threads split points."""
-    import tripod_opt.ocp.rnea_second_order as module
+    import tripod_opt.model.native as module
 
     monkeypatch.setattr(module, "THREADS", threads)
     x = random_state(7, seed=21)

@@ -116,3 +116,16 @@ def test_small_optimum_with_restarts():
     assert np.linalg.norm(run["forces"] - run["planned_forces"], axis=-1).max() <= 1e-7  # measured 9e-9 N
     assert run["drift"].max() <= 1e-10
     assert run["unstable_rate"] > 20
+
+
+def test_python_route_equals_the_library_route(monkeypatch):
+    """Without the C++ library the simulation runs state by state in Python: the same numbers."""
+    import tripod_opt.checks.simulate as simulate
+
+    phase = GAIT.phases[0]
+    fast = simulate_phase(ROBOT, phase, baseline_fn, dt_s=5e-3, restart_s=0.1)
+    monkeypatch.setattr(simulate, "batch_dynamics", lambda robot: None)
+    slow = simulate_phase(ROBOT, phase, baseline_fn, dt_s=5e-3, restart_s=0.1)
+    for key in ("q", "v", "forces", "tau", "planned_forces"):
+        np.testing.assert_allclose(fast[key], slow[key], rtol=0, atol=1e-10, err_msg=key)
+    assert fast["unstable_rate"] == pytest.approx(slow["unstable_rate"], rel=1e-6)

@@ -66,6 +66,35 @@ def resolve_contact_forces(tau_full: np.ndarray, jacobians: np.ndarray, stance: 
     return forces
 
 
+def resolve_contact_forces_batch(tau_full: np.ndarray, jacobians: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """`resolve_contact_forces` at K samples at once: tau_full (K, 9), jacobians (K, 3, 2, 9), stance (K, 3).
+
+    The KKT systems of samples with the same stance feet are solved together (two or three feet: square
+    and regular; other cases go through the one-sample route).
+    """
+    forces = np.zeros((tau_full.shape[0], 3, 2))
+    patterns, which = np.unique(stance, axis=0, return_inverse=True)
+    for k, pattern in enumerate(patterns):
+        rows = np.flatnonzero(which.ravel() == k)
+        legs = np.flatnonzero(pattern)
+        if legs.size < 2:
+            for r in rows:
+                forces[r] = resolve_contact_forces(tau_full[r], jacobians[r], stance[r])
+            continue
+        jt = jacobians[np.ix_(rows, legs)].transpose(0, 3, 1, 2).reshape(rows.size, -1, 2 * legs.size)  # (R, 9, 2n)
+        a_mat, b_mat = jt[:, :BASE_DOF], jt[:, BASE_DOF:]
+        n = 2 * legs.size
+        kkt = np.zeros((rows.size, n + BASE_DOF, n + BASE_DOF))
+        kkt[:, :n, :n] = b_mat.transpose(0, 2, 1) @ b_mat
+        kkt[:, :n, n:] = a_mat.transpose(0, 2, 1)
+        kkt[:, n:, :n] = a_mat
+        joints = np.einsum("rji,rj->ri", b_mat, tau_full[rows, BASE_DOF:])
+        rhs = np.concatenate([joints, tau_full[rows, :BASE_DOF]], axis=1)
+        sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+        forces[np.ix_(rows, legs)] = sol[:, :n].reshape(rows.size, legs.size, 2)
+    return forces
+
+
 @dataclass(frozen=True)
 class TorqueAnalysis:
     """Per-sample torques (K, 6) [N·m], contact forces (K, 3, 2) [N] and checks."""

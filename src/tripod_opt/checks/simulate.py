@@ -66,7 +66,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.analysis.dynamics import analyse_torques
+from tripod_opt.analysis.dynamics import analyse_torques, resolve_contact_forces_batch
+from tripod_opt.model.native import batch_dynamics
 from tripod_opt.model.robot import BASE_DOF, Robot
 from tripod_opt.motion.gait import Gait, Phase
 from tripod_opt.motion.trajectory import Trajectory
@@ -181,14 +182,62 @@ def _phase_times(phase: Phase, dt_s: float) -> tuple[np.ndarray, float]:
     return phase.start_s + h * np.arange(n), h
 
 
-def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
-                   omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA,
-                   restart_s: float | None = None) -> dict:
-    """RK4 through one phase from the planned state at its start; arrays of the n + 1 samples.
+class _Evaluator:
+    """Constrained accelerations of a batch of states, each with its own pinned feet and targets: the C++
+    library in one call where it is built, else `ContactDynamics` state by state (the same equations)."""
 
-    With `restart_s` the state is reset to the plan every `restart_s` (multiple shooting): the samples
-    at a reset hold the state *arriving* there, so the error reported is that of one segment.
-    """
+    def __init__(self, robot: Robot, omega: float, zeta: float):
+        self.robot, self.omega, self.zeta = robot, omega, zeta
+        self.batch = batch_dynamics(robot)
+        self._python: dict[tuple, ContactDynamics] = {}
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: np.ndarray,
+                 targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S, 9) accelerations and (S, 3, 2) forces; NaN rows for states where the KKT system is singular."""
+        u = np.zeros_like(v)
+        u[:, BASE_DOF:] = tau
+        if self.batch is not None:
+            return self.batch.contact_forward(q, v, u, stance, targets, self.omega, self.zeta)
+        acc, forces = np.full_like(v, np.nan), np.full((q.shape[0], 3, 2), np.nan)
+        for k in range(q.shape[0]):
+            legs = tuple(int(i) + 1 for i in np.flatnonzero(stance[k]))
+            key = (legs, targets[k].tobytes())
+            dyn = self._python.get(key)
+            if dyn is None:
+                dyn = self._python[key] = ContactDynamics(self.robot, legs, targets[k], self.omega, self.zeta)
+            try:
+                acc[k], forces[k] = dyn(q[k], v[k], tau[k])
+            except np.linalg.LinAlgError:  # a diverged state reached a singular contact configuration
+                pass
+        return acc, forces
+
+
+@dataclass
+class _Run:
+    """One phase's simulation: its grid, planned torques at the RK4 stages, and what is recorded."""
+
+    phase: Phase
+    starts: np.ndarray  # (n,) step start times
+    h: float
+    plan: Trajectory  # at right-sided step starts, midpoints, left-sided ends, then the exact phase start
+    tau_r: np.ndarray  # (n, 6) planned torques there
+    tau_m: np.ndarray
+    tau_l: np.ndarray
+    planned_tau: np.ndarray  # (3n + 1, 6)
+    planned_forces: np.ndarray  # (3n + 1, 3, 2)
+    stance: np.ndarray  # (3,) 1.0 where the foot is pinned
+    targets: np.ndarray  # (3, 2)
+    q: np.ndarray  # (n + 1, 9) simulated, NaN where not reached
+    v: np.ndarray
+    forces: np.ndarray  # (n + 1, 3, 2)
+    diverged_at: float | None = None
+
+    @property
+    def n(self) -> int:
+        return self.starts.size
+
+
+def _prepare(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float) -> _Run:
     starts, h = _phase_times(phase, dt_s)
     n = starts.size
     ends = starts + h
@@ -198,70 +247,147 @@ def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], T
     plan = traj_fn(samples)
     if not np.all(plan.phase == phase.index):
         raise ValueError(f"simulate: traj_fn labels some samples of phase {phase.index} with another phase")
-    planned = analyse_torques(robot, plan)
-    tau_r, tau_m, tau_l = planned.tau[:n], planned.tau[n : 2 * n], planned.tau[2 * n : 3 * n]
+    tau, forces = planned_torques(robot, plan)
+    legs = phase.stance_legs if phase.is_swing else (1, 2, 3)
+    stance = np.array([1.0 if leg in legs else 0.0 for leg in (1, 2, 3)])
+    nan = np.full((n + 1, 9), np.nan)
+    return _Run(phase, starts, h, plan, tau[:n], tau[n : 2 * n], tau[2 * n : 3 * n], tau, forces, stance,
+                np.asarray(phase.footholds_start_m, float), nan.copy(), nan.copy(), np.full((n + 1, 3, 2), np.nan))
+
+
+def planned_torques(robot: Robot, plan: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """Joint torques (K, 6) and least-Στ² stance forces (K, 3, 2) that realise a planned motion, as in
+    `analysis.dynamics.analyse_torques` (the library's batched rnea where it is built)."""
+    batch = batch_dynamics(robot)
+    if batch is None:
+        torques = analyse_torques(robot, plan)
+        return torques.tau, torques.contact_forces
+    tau_full, jac = batch.inverse(plan.q, plan.v, plan.a)
+    planar = jac[:, :, :2, :]
+    forces = resolve_contact_forces_batch(tau_full, planar, plan.stance)
+    net = tau_full - np.einsum("kicv,kic->kv", planar, forces)
+    return net[:, BASE_DOF:], forces
+
+
+def _integrate(runs: list[_Run], evaluate: _Evaluator, restart_s: float | None) -> None:
+    """RK4 of every run — each phase, and each restart segment of it — in lockstep, one batch per stage."""
+    segments = []  # (run, first step, steps)
+    for r, run in enumerate(runs):
+        every = run.n if restart_s is None else max(1, int(round(restart_s / run.h)))
+        segments += [(r, k0, min(every, run.n - k0)) for k0 in range(0, run.n, every)]
+    n_seg, width = len(segments), max(length for _, _, length in segments)
+    seg_len = np.array([length for _, _, length in segments])
+    # per segment and step: the planned torques at the stages (padded past the segment's end)
+    taus = np.zeros((3, n_seg, width, 6))
+    for s_idx, (r, k0, length) in enumerate(segments):
+        for i, tau in enumerate((runs[r].tau_r, runs[r].tau_m, runs[r].tau_l)):
+            taus[i, s_idx, :length] = tau[k0 : k0 + length]
+    h = np.array([runs[r].h for r, _, _ in segments])[:, None]
+    stance = np.stack([runs[r].stance for r, _, _ in segments])
+    targets = np.stack([runs[r].targets for r, _, _ in segments])
+    q = np.stack([runs[r].plan.q[-1] if k0 == 0 else runs[r].plan.q[k0] for r, k0, _ in segments])
+    v = np.stack([runs[r].plan.v[-1] if k0 == 0 else runs[r].plan.v[k0] for r, k0, _ in segments])
+    q_out, v_out = np.full((n_seg, width, 9), np.nan), np.full((n_seg, width, 9), np.nan)
+    lam_out = np.full((n_seg, width, 3, 2), np.nan)
+    failed_at = np.full(n_seg, -1)  # step whose stage evaluation failed (−2: the step's result was non-finite)
+    alive = np.ones(n_seg, dtype=bool)
+    for j in range(width):
+        act = np.flatnonzero(alive & (j < seg_len))
+        if act.size == 0:
+            break
+        hh, st, tg = h[act], stance[act], targets[act]
+        tau_r, tau_m, tau_l = taus[0, act, j], taus[1, act, j], taus[2, act, j]
+        q0, v0 = q[act], v[act]
+        a1, lam = evaluate(q0, v0, tau_r, st, tg)
+        q2, v2 = q0 + 0.5 * hh * v0, v0 + 0.5 * hh * a1
+        a2, _ = evaluate(q2, v2, tau_m, st, tg)
+        q3, v3 = q0 + 0.5 * hh * v2, v0 + 0.5 * hh * a2
+        a3, _ = evaluate(q3, v3, tau_m, st, tg)
+        q4, v4 = q0 + hh * v3, v0 + hh * a3
+        a4, _ = evaluate(q4, v4, tau_l, st, tg)
+        q_new = q0 + hh / 6.0 * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
+        v_new = v0 + hh / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        stage_ok = np.all(np.isfinite(np.concatenate([a1, a2, a3, a4], axis=1)), axis=1)
+        step_ok = stage_ok & np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(v_new), axis=1)
+        lam_out[act[stage_ok], j] = lam[stage_ok]
+        q_out[act[step_ok], j], v_out[act[step_ok], j] = q_new[step_ok], v_new[step_ok]
+        # a diverged open-loop state left the model's domain (singular contacts, or non-finite)
+        bad = act[~step_ok]
+        failed_at[bad] = np.where(stage_ok[~step_ok], j + 1, j)
+        alive[bad] = False
+        q[act], v[act] = q_new, v_new
+    for run in runs:
+        run.q[0], run.v[0] = run.plan.q[-1], run.plan.v[-1]
+    for s_idx, (r, k0, length) in enumerate(segments):
+        run = runs[r]
+        run.q[k0 + 1 : k0 + 1 + length], run.v[k0 + 1 : k0 + 1 + length] = q_out[s_idx, :length], v_out[s_idx, :length]
+        run.forces[k0 : k0 + length] = lam_out[s_idx, :length]
+        if failed_at[s_idx] >= 0:
+            step = k0 + int(failed_at[s_idx])
+            at = float(run.starts[step] if step < run.n else run.phase.end_s)
+            run.diverged_at = at if run.diverged_at is None else min(run.diverged_at, at)
+    for run in runs:
+        if run.diverged_at is not None:  # nothing after the first divergence of a phase counts
+            after = np.append(run.starts, run.phase.end_s) > run.diverged_at + 1e-15
+            run.q[after], run.v[after], run.forces[after] = np.nan, np.nan, np.nan
+            continue
+        _, lam_end = evaluate(run.q[-1:], run.v[-1:], run.tau_l[-1:], run.stance[None], run.targets[None])
+        run.forces[-1] = lam_end[0]
+
+
+def _report(robot: Robot, run: _Run, evaluate: _Evaluator) -> dict:
+    """The per-phase arrays of the simulation (see `simulate_phase`)."""
+    n = run.n
     out_rows = np.concatenate([np.arange(n), [3 * n - 1]])  # right-sided step starts, then the left-sided end
-    stance = phase.stance_legs if phase.is_swing else (1, 2, 3)
-    dyn = ContactDynamics(robot, stance, phase.footholds_start_m, omega, zeta)
-    every = n + 1 if restart_s is None else max(1, int(round(restart_s / h)))
-
-    q = plan.q[-1].copy()
-    v = plan.v[-1].copy()
-    qs, vs, lams = (np.full((n + 1, 9), np.nan), np.full((n + 1, 9), np.nan), np.full((n + 1, 3, 2), np.nan))
-    diverged = None
-    for k in range(n):
-        qs[k], vs[k] = q, v
-        if k and k % every == 0:
-            q, v = plan.q[k].copy(), plan.v[k].copy()
-        try:
-            a1, lams[k] = dyn(q, v, tau_r[k])
-            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-            a2, _ = dyn(q2, v2, tau_m[k])
-            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-            a3, _ = dyn(q3, v3, tau_m[k])
-            q4, v4 = q + h * v3, v + h * a3
-            a4, _ = dyn(q4, v4, tau_l[k])
-        except np.linalg.LinAlgError:  # a diverged open-loop state reached a singular contact configuration
-            diverged = float(starts[k])
-            break
-        q = q + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            diverged = float(ends[k])
-            break
-    else:
-        qs[n], vs[n] = q, v
-        _, lams[n] = dyn(q, v, tau_l[-1])
-
-    t = np.concatenate([starts, [phase.end_s]])
-    feet = np.stack([dyn.feet(qk) if np.all(np.isfinite(qk)) else np.full((3, 2), np.nan) for qk in qs])
+    dyn = ContactDynamics(robot, (), np.zeros((3, 2)))
+    feet = np.stack([dyn.feet(qk) if np.all(np.isfinite(qk)) else np.full((3, 2), np.nan) for qk in run.q])
     drift = np.zeros((n + 1, 3))
-    for leg in stance:
-        drift[:, leg - 1] = np.linalg.norm(feet[:, leg - 1] - phase.footholds_start_m[leg - 1], axis=1)
+    for leg in np.flatnonzero(run.stance):
+        drift[:, leg] = np.linalg.norm(feet[:, leg] - run.targets[leg], axis=1)
     mid = n // 2
-    rate = unstable_rate(dyn, plan.q[n + mid], plan.v[n + mid], tau_m[mid])
+    rate = unstable_rate(evaluate, run.plan.q[n + mid], run.plan.v[n + mid], run.tau_m[mid], run.stance, run.targets)
     return {
-        "t": t, "q": qs, "v": vs, "forces": lams, "tau": planned.tau[out_rows],
-        "planned_q": plan.q[out_rows], "planned_forces": planned.contact_forces[out_rows], "drift": drift,
-        "unstable_rate": rate, "diverged_at_s": diverged,
+        "t": np.concatenate([run.starts, [run.phase.end_s]]), "q": run.q, "v": run.v, "forces": run.forces,
+        "tau": run.planned_tau[out_rows], "planned_q": run.plan.q[out_rows],
+        "planned_forces": run.planned_forces[out_rows], "drift": drift, "unstable_rate": rate,
+        "diverged_at_s": run.diverged_at,
     }
 
 
-def unstable_rate(dyn: ContactDynamics, q: np.ndarray, v: np.ndarray, tau: np.ndarray, step: float = 1e-7) -> float:
+def _simulate(robot: Robot, phases, traj_fn, dt_s, omega, zeta, restart_s) -> list[dict]:
+    evaluate = _Evaluator(robot, omega, zeta)
+    runs = [_prepare(robot, phase, traj_fn, dt_s) for phase in phases]
+    _integrate(runs, evaluate, restart_s)
+    return [_report(robot, run, evaluate) for run in runs]
+
+
+def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
+                   omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA,
+                   restart_s: float | None = None) -> dict:
+    """RK4 through one phase from the planned state at its start; arrays of the n + 1 samples.
+
+    With `restart_s` the state is reset to the plan every `restart_s` (multiple shooting): the samples
+    at a reset hold the state *arriving* there, so the error reported is that of one segment.
+    """
+    return _simulate(robot, [phase], traj_fn, dt_s, omega, zeta, restart_s)[0]
+
+
+def unstable_rate(evaluate: _Evaluator, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: np.ndarray,
+                  targets: np.ndarray, step: float = 1e-7) -> float:
     """Largest real part (1/s) of the eigenvalues of the linearised constrained dynamics at (q, v, τ).
 
-    Central differences of (q, v) ↦ (v, a) in all 18 directions; the constraint-violating directions
-    give the Baumgarte roots −ω, so the largest real part is that of the motion on the contact manifold.
+    Central differences of (q, v) ↦ (v, a) in all 18 directions (one batch); the constraint-violating
+    directions give the Baumgarte roots −ω, so the largest real part is that of the motion on the contact
+    manifold.
     """
-    x0 = np.concatenate([q, v])
     nv = q.size
-    jac = np.zeros((2 * nv, 2 * nv))
-    for i in range(2 * nv):
-        dx = np.zeros(2 * nv)
-        dx[i] = step
-        fp = np.concatenate([x0[nv:] + dx[nv:], dyn(x0[:nv] + dx[:nv], x0[nv:] + dx[nv:], tau)[0]])
-        fm = np.concatenate([x0[nv:] - dx[nv:], dyn(x0[:nv] - dx[:nv], x0[nv:] - dx[nv:], tau)[0]])
-        jac[:, i] = (fp - fm) / (2 * step)
+    x0 = np.concatenate([q, v])
+    dx = step * np.eye(2 * nv)
+    x = np.concatenate([x0 + dx, x0 - dx])
+    m = x.shape[0]
+    acc, _ = evaluate(x[:, :nv], x[:, nv:], np.tile(tau, (m, 1)), np.tile(stance, (m, 1)), np.tile(targets, (m, 1, 1)))
+    f = np.concatenate([x[:, nv:], acc], axis=1)
+    jac = ((f[: 2 * nv] - f[2 * nv :]) / (2 * step)).T
     return float(np.max(np.linalg.eigvals(jac).real))
 
 
@@ -293,7 +419,7 @@ def simulate_gait(robot: Robot, gait: Gait, traj_fn: Callable[[np.ndarray], Traj
     `restart_s=None`: open loop through each phase. A number: reset to the plan every `restart_s`
     (multiple shooting), which separates the consistency of torques and motion from open-loop growth.
     """
-    runs = [simulate_phase(robot, phase, traj_fn, dt_s, omega, zeta, restart_s) for phase in gait.phases]
+    runs = _simulate(robot, gait.phases, traj_fn, dt_s, omega, zeta, restart_s)
 
     def cat(key):
         return np.concatenate([r[key] for r in runs])

@@ -59,23 +59,28 @@ class Scheme:
             polys.append(c)
         return polys
 
-    def basis(self, sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(La, Pv, Pq) at fraction σ: weights of the knot accelerations in a, v/h and q/h²."""
-        la = np.array([P.polyval(sigma, c) for c in self._lagrange])
-        pv = np.array([P.polyval(sigma, P.polyint(c)) for c in self._lagrange])
-        # ∫₀^σ (σ − s) L(s) ds = σ ∫₀^σ L − ∫₀^σ s L(s) ds
-        pq = np.array([
-            sigma * P.polyval(sigma, P.polyint(c)) - P.polyval(sigma, P.polyint(P.polymul([0.0, 1.0], c)))
-            for c in self._lagrange
-        ])
+    @cached_property
+    def _basis_polynomials(self) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+        """Coefficients of L_j, Pv_j = ∫₀^σ L_j and Pq_j = ∫₀^σ (σ − s) L_j(s) ds = σ ∫₀^σ L_j − ∫₀^σ s L_j(s) ds."""
+        la = self._lagrange
+        pv = [P.polyint(c) for c in la]
+        pq = [P.polysub(P.polymul([0.0, 1.0], P.polyint(c)), P.polyint(P.polymul([0.0, 1.0], c))) for c in la]
         return la, pv, pq
 
-    def interval_coefficients(self, sigma: float, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Rows giving (q, v, a) at σ as linear maps of the interval vector [q_k, v_k, a_knot_0 … a_knot_last]."""
+    def basis(self, sigma) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(La, Pv, Pq) at fraction(s) σ: weights of the knot accelerations in a, v/h and q/h², each
+        (n_knots,) for a scalar σ or (n_knots, K) for K fractions."""
+        return tuple(np.array([P.polyval(sigma, c) for c in polys]) for polys in self._basis_polynomials)
+
+    def interval_coefficients(self, sigma, h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows giving (q, v, a) at σ as linear maps of the interval vector [q_k, v_k, a_knot_0 … a_knot_last];
+        for K fractions σ (and steps h) the rows are (K, 2 + n_knots)."""
         la, pv, pq = self.basis(sigma)
-        cq = np.concatenate([[1.0, h * sigma], h * h * pq])
-        cv = np.concatenate([[0.0, 1.0], h * pv])
-        ca_ = np.concatenate([[0.0, 0.0], la])
+        sigma, h = np.asarray(sigma, float), np.asarray(h, float)
+        one, zero = np.ones_like(sigma), np.zeros_like(sigma)
+        cq = np.concatenate([[one, h * sigma], h * h * pq]).T
+        cv = np.concatenate([[zero, one], h * pv]).T
+        ca_ = np.concatenate([[zero, zero], la]).T
         return cq, cv, ca_
 
 
@@ -131,12 +136,14 @@ class ChannelGrid:
         """(Cq, Cv, Ca), each (n_cols, len(times)): q(t) = X @ Cq and so on."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
         idx, sigma = locate(times, self.node_times)
-        out = [np.zeros((self.n_cols, times.size)) for _ in range(3)]
-        for m, (k, s) in enumerate(zip(idx, sigma)):
-            h = self.node_times[k + 1] - self.node_times[k]
-            cols = self._interval_cols(int(k))
-            for mat, row in zip(out, self.scheme.interval_coefficients(float(s), float(h))):
-                mat[cols, m] += row
+        h = np.diff(self.node_times)[idx]
+        cols = np.array([self._interval_cols(int(k)) for k in range(self.n_intervals)])[idx]  # (K, 2 + n_knots)
+        samples = np.broadcast_to(np.arange(times.size)[:, None], cols.shape)
+        out = []
+        for rows in self.scheme.interval_coefficients(sigma, h):
+            mat = np.zeros((self.n_cols, times.size))
+            mat[cols, samples] = rows  # an interval's columns are distinct
+            out.append(mat)
         return out[0], out[1], out[2]
 
     def continuity(self) -> tuple[np.ndarray, np.ndarray]:
@@ -146,7 +153,7 @@ class ChannelGrid:
         dv = np.zeros((self.n_cols, n))
         for k in range(n):
             h = self.node_times[k + 1] - self.node_times[k]
-            cq, cv, _ = self.scheme.interval_coefficients(1.0, float(h))
+            cq, cv, _ = (row[0] for row in self.scheme.interval_coefficients(np.array([1.0]), np.array([h])))
             cols = self._interval_cols(k)
             dq[cols, k] -= cq
             dv[cols, k] -= cv

@@ -1,6 +1,14 @@
-"""Exact second derivatives of τ_full = rnea(q, v, a) − Σ_i J_i(q)ᵀ f_i, batched over points.
+"""Pinocchio algorithms at many points in one call, through a small C++ library (ctypes).
 
-Two parts:
+What it gives, each batched over points and split over two threads:
+
+- exact second derivatives of τ_full = rnea(q, v, a) − Σ_i J_i(q)ᵀ f_i (below), and their contraction
+  with weights Σ_k w_k ∇²τ_k, which is what a Lagrangian Hessian needs;
+- τ_full with its analytical Jacobian in one pass (`values_and_jacobians`);
+- rnea with the feet's frame Jacobians (`BatchDynamics.inverse`) and the constrained forward dynamics with
+  pinned feet (`BatchDynamics.contact_forward`), for the analysis and the forward simulation.
+
+Second derivatives, two parts:
 
 - RNEA: Pinocchio's `ComputeRNEASecondOrderDerivatives` (the recursion of Singh,
   Russell & Wensing, "Analytical second-order partial derivatives of rigid-body
@@ -14,8 +22,8 @@ Two parts:
   (`contact_second_derivatives`).
 
 Without the library (not built, or not loadable), `SecondOrderInverseDynamics`
-says why (`unavailable_reason`) and its `second_derivatives` is the bridge's
-finite-difference route, unchanged.
+says why (`unavailable_reason`) and falls back to the Python routes of `point_dynamics` (finite
+differences for second derivatives), and `batch_dynamics` returns None: the callers keep their Python loops.
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.ocp.bridge import InverseDynamics, _cross
+from tripod_opt.model.point_dynamics import InverseDynamics, _cross, split_planar_base
 
 LIBRARY_PATH = Path(__file__).with_name("_rnea2.so")
 THREADS = max(1, min(2, os.cpu_count() or 1))  # points are independent: the library splits them over threads
@@ -60,7 +68,8 @@ def _load(path: Path) -> ctypes.CDLL | str:
         lib.rnea2_dims.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_int)]
         lib.rnea2_evaluate.restype = ctypes.c_int
         lib.rnea2_evaluate.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p, ctypes.c_int]
-        for name, n_arrays in (("rnea2_first_order", 8), ("rnea2_weighted", 9), ("rnea2_weighted_contact", 5)):
+        for name, n_arrays in (("rnea2_first_order", 8), ("rnea2_weighted", 9), ("rnea2_weighted_contact", 5),
+                               ("rnea2_inverse", 5), ("rnea2_contact_forward", 8)):
             fn = getattr(lib, name)
             fn.restype = ctypes.c_int
             fn.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * n_arrays, ctypes.c_int, ctypes.c_char_p,
@@ -269,3 +278,44 @@ class SecondOrderInverseDynamics(InverseDynamics):
         if self._handle is None:
             return super().second_derivatives(x)
         return self.exact_second_derivatives(x)
+
+
+class BatchDynamics:
+    """The library on the robot's own model for the analysis and the simulation (rnea, frames, contacts)."""
+
+    def __init__(self, point_model: SecondOrderInverseDynamics):
+        self._pm = point_model
+        self.n_feet = len(point_model.feet)
+
+    def inverse(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """rnea(q, v, a) (K, nv) and the feet's LOCAL_WORLD_ALIGNED frame Jacobians (K, F, 6, nv)."""
+        q, v, a = (np.ascontiguousarray(x, dtype=np.float64) for x in (q, v, a))
+        nv = self._pm.model.nv
+        tau, jac = np.empty((q.shape[0], nv)), np.empty((q.shape[0], self.n_feet, 6, nv))
+        self._pm._call("rnea2_inverse", q, v, a, tau, jac)
+        return tau, jac
+
+    def contact_forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, stance: np.ndarray,
+                        targets: np.ndarray, omega: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Accelerations (K, nv) and wall forces (K, F, 2) with the feet of `stance` (K, F) pinned on
+        `targets` (K, F, 2), under generalised forces u (K, nv), Baumgarte gains ω, ζ (`checks.simulate`)."""
+        q, v, u = (np.ascontiguousarray(x, dtype=np.float64) for x in (q, v, u))
+        stance = np.ascontiguousarray(stance, dtype=np.float64)
+        targets = np.ascontiguousarray(targets, dtype=np.float64)
+        acc, forces = np.empty_like(v), np.empty((q.shape[0], self.n_feet, 2))
+        self._pm._call("rnea2_contact_forward", q, v, u, stance, targets, np.array([omega, zeta]), acc, forces)
+        return acc, forces
+
+
+_BATCH: dict[int, tuple[object, BatchDynamics | None]] = {}  # id(robot) → (robot, its batch dynamics)
+
+
+def batch_dynamics(robot) -> BatchDynamics | None:
+    """The library for this robot (built once per robot object), or None where it cannot be used."""
+    entry = _BATCH.get(id(robot))
+    if entry is None or entry[0] is not robot:
+        pm = SecondOrderInverseDynamics(split_planar_base(robot.model), robot.foot_frame_ids)
+        entry = (robot, BatchDynamics(pm) if pm.exact else None)
+        _BATCH[id(robot)] = entry
+    return entry[1]
+
