@@ -139,33 +139,44 @@ namespace
                                                         jac[(i * 6 + 5) * nv + col]); };
     std::fill(out_qq, out_qq + nv * nv, 0.0);
     std::fill(out_qf, out_qf + nv * 2 * n_feet, 0.0);
-    std::vector<V3> turned(static_cast<std::size_t>(nv));   // f_i × ω_x
-    std::vector<V3> inner(static_cast<std::size_t>(nv * nv)); // ω_y × J_z
+    thread_local std::vector<V3> turned, inner; // f_i × ω_x; ω_y × J_z (y ≤ z)
+    thread_local std::vector<Eigen::Index> active;
+    turned.resize(static_cast<std::size_t>(nv));
+    inner.resize(static_cast<std::size_t>(nv * nv));
     for (int i = 0; i < n_feet; ++i)
     {
-      const V3 force(f[2 * i], f[2 * i + 1], 0.0);
+      // A joint that does not support foot i has a zero Jacobian column, and every product above that
+      // holds it is zero: only the supporting joints (the base's and the leg's, 5 of 9) are summed over.
+      active.clear();
       for (Eigen::Index x = 0; x < nv; ++x)
+        if (lin(i, x).squaredNorm() + ang(i, x).squaredNorm() > 0.0)
+          active.push_back(x);
+      const V3 force(f[2 * i], f[2 * i + 1], 0.0);
+      for (const Eigen::Index x : active)
         turned[static_cast<std::size_t>(x)] = force.cross(ang(i, x));
-      for (Eigen::Index y = 0; y < nv; ++y)
-        for (Eigen::Index z = 0; z < nv; ++z)
-          inner[static_cast<std::size_t>(y * nv + z)] = ang(i, y).cross(lin(i, z));
-      for (Eigen::Index a = 0; a < nv; ++a)
-        for (Eigen::Index b = 0; b < nv; ++b)
+      for (std::size_t iy = 0; iy < active.size(); ++iy)
+        for (std::size_t iz = iy; iz < active.size(); ++iz)
+          inner[static_cast<std::size_t>(active[iy] * nv + active[iz])] = ang(i, active[iy]).cross(lin(i, active[iz]));
+      auto term = [&](Eigen::Index k, Eigen::Index a, Eigen::Index b) { // a ≤ b; (s1 ≤ s2 ≤ s3) = sorted(k, a, b)
+        const Eigen::Index s1 = std::min(k, a), s3 = std::max(k, b), s2 = k + a + b - s1 - s3;
+        return turned[static_cast<std::size_t>(s1)].dot(inner[static_cast<std::size_t>(s2 * nv + s3)]);
+      };
+      for (std::size_t ia = 0; ia < active.size(); ++ia)
+        for (std::size_t ib = ia; ib < active.size(); ++ib)
         {
+          const Eigen::Index a = active[ia], b = active[ib];
           double sum = 0.0;
-          for (Eigen::Index k = 0; k < nv; ++k)
-          {
-            Eigen::Index s[3] = {k, a, b};
-            std::sort(s, s + 3);
-            sum += w[k] * turned[static_cast<std::size_t>(s[0])].dot(inner[static_cast<std::size_t>(s[1] * nv + s[2])]);
-          }
+          for (const Eigen::Index k : active)
+            sum += w[k] * term(k, a, b);
           out_qq[a * nv + b] += sum;
+          if (a != b)
+            out_qq[b * nv + a] += sum;
         }
-      for (Eigen::Index a = 0; a < nv; ++a)
+      for (const Eigen::Index a : active)
         for (int c = 0; c < 2; ++c)
         {
           double sum = 0.0;
-          for (Eigen::Index k = 0; k < nv; ++k)
+          for (const Eigen::Index k : active)
             sum += w[k] * inner[static_cast<std::size_t>(std::min(k, a) * nv + std::max(k, a))](c);
           out_qf[a * 2 * n_feet + 2 * i + c] = sum;
         }
@@ -328,13 +339,14 @@ __attribute__((visibility("default"))) int rnea2_first_order(
   }
 }
 
-// For each of m points, forces f (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term
-// c = Σ_i J_iᵀ f_i (see weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames),
-// row-major. Returns 0, or 1 with the reason in `error`.
+// For each of m points, the feet's Jacobians `frame_jacobian` (m, n_frames, 6, nv) as rnea2_weighted returns
+// them, forces f (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term c = Σ_i J_iᵀ f_i
+// (see weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames), row-major.
+// Returns 0, or 1 with the reason in `error`.
 __attribute__((visibility("default"))) int rnea2_weighted_contact(
   void * handle_ptr,
   int m,
-  const double * q,
+  const double * frame_jacobian,
   const double * f,
   const double * weights,
   double * c_qq,
@@ -346,24 +358,12 @@ __attribute__((visibility("default"))) int rnea2_weighted_contact(
   try
   {
     const Handle & h = *static_cast<const Handle *>(handle_ptr);
-    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    const Eigen::Index nv = h.model.nv;
     const int n_feet = static_cast<int>(h.frames.size());
-    parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      std::vector<double> jac(static_cast<std::size_t>(n_feet * 6 * nv));
+    parallel(h, m, threads, [&](Worker &, int first, int last) {
       for (Eigen::Index p = first; p < last; ++p)
-      {
-        pinocchio::computeJointJacobians(h.model, w.data, ConstVec(q + p * nq, nq));
-        pinocchio::updateFramePlacements(h.model, w.data);
-        for (int i = 0; i < n_feet; ++i)
-        {
-          w.frame_jacobian.setZero();
-          pinocchio::getFrameJacobian(h.model, w.data, h.frames[static_cast<std::size_t>(i)],
-                                      pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
-          Eigen::Map<RowMajor6x>(jac.data() + i * 6 * nv, 6, nv) = w.frame_jacobian;
-        }
-        weighted_contact(jac.data(), f + p * 2 * n_feet, weights + p * nv, nv, n_feet, c_qq + p * nv * nv,
-                         c_qf + p * nv * 2 * n_feet);
-      }
+        weighted_contact(frame_jacobian + p * n_feet * 6 * nv, f + p * 2 * n_feet, weights + p * nv, nv, n_feet,
+                         c_qq + p * nv * nv, c_qf + p * nv * 2 * n_feet);
     });
     return 0;
   }

@@ -259,7 +259,7 @@ class SecondOrderInverseDynamics(InverseDynamics):
         self._call("rnea2_weighted", q, v, a, w, w_qq, w_vv, w_qv, w_aq, jac)
         n_f = 2 * len(self.feet)
         c_qq, c_qf = np.empty((m_count, nv, nv)), np.empty((m_count, nv, n_f))
-        self._call("rnea2_weighted_contact", q, f, w, c_qq, c_qf)
+        self._call("rnea2_weighted_contact", jac, f, w, c_qq, c_qf)
         out = np.zeros((m_count, 3 * nv + n_f, 3 * nv + n_f))
         q_, v_, a_, f_ = slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 3 * nv), slice(3 * nv, 3 * nv + n_f)
         out[:, q_, q_] = w_qq - c_qq

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy import sparse
 
 N_Z = 21  # point vector: pose, pose rate, pose acceleration (3 each); swing q, v, a (2 each); forces (6)
 N_U = 33  # (q, v, a, f) per point
@@ -195,6 +196,9 @@ class LiftedNlp:
         self.b_rows, self.b_cols = _csc(jac.sparsity())
         self.b_vals = bmat
         self._b_by_z = _padded_rows(self.b_rows, N_Z * self.n_points)
+        shape = (N_Z * self.n_points, self.n_x)
+        self._b_csr = sparse.csr_array((bmat, (self.b_rows, self.b_cols)), shape=shape)
+        self._bt_csr = self._b_csr.T.tocsr()
 
     def _assembly(self, phases) -> None:
         """Per phase: z ↦ u, its Jacobian and the curvature Σ c_i ∇²A_i, each a one-point function mapped."""
@@ -259,7 +263,9 @@ class LiftedNlp:
         jac_keys = np.unique(np.concatenate([gx_c * n_g + gx_r, out_keys]))
         self.jac_sparsity = ca.Sparsity.triplet(n_g, n_x, (jac_keys % n_g).tolist(), (jac_keys // n_g).tolist())
         self._jac_from_gx = np.searchsorted(jac_keys, gx_c * n_g + gx_r)
-        self._db = _Product(np.searchsorted(jac_keys, out_keys), d_idx, kb, jac_keys.size)
+        # B is constant: D ↦ (D B)'s non-zeros is one fixed sparse matrix
+        self._db = sparse.csr_array((self.b_vals[kb], (np.searchsorted(jac_keys, out_keys), d_idx)),
+                                    shape=(jac_keys.size, d_keys.size))
 
     def _hessian_plan(self) -> None:
         """The structural pattern of each H_m and the plan mapping B_mᵀ H_m B_m into triu(∇²L)."""
@@ -288,9 +294,10 @@ class LiftedNlp:
         h_keys = np.unique(keys)
         self.hess_sparsity = ca.Sparsity.triplet(self.n_x, self.n_x, (h_keys % self.n_x).tolist(),
                                                  (h_keys // self.n_x).tolist())
-        self._h_local = (p_idx[e] * N_Z + i_idx[e]) * N_Z + j_idx[e]
-        self._h_b = (ki, kj)
-        self._h_out = np.searchsorted(h_keys, keys)
+        # B is constant: the point blocks H_m ↦ triu(Σ_m B_mᵀ H_m B_m) is one fixed sparse matrix
+        local = (p_idx[e] * N_Z + i_idx[e]) * N_Z + j_idx[e]
+        self._h_map = sparse.csr_array((self.b_vals[ki] * self.b_vals[kj], (np.searchsorted(h_keys, keys), local)),
+                                       shape=(h_keys.size, self.n_points * N_Z * N_Z))
 
     # --- evaluation --------------------------------------------------------------------------------
 
@@ -303,7 +310,7 @@ class LiftedNlp:
         c = self._cache
         if c is not None and np.array_equal(c.x, x) and np.array_equal(c.p, p):
             return c
-        zflat = self.b + np.bincount(self.b_rows, weights=self.b_vals * x[self.b_cols], minlength=self.b.size)
+        zflat = self.b + self._b_csr @ x
         z = zflat.reshape(self.n_points, N_Z)
         u = self._u_of(z)
         inputs = [np.ascontiguousarray(u[:, a:b]) for a, b in U_SLICES]
@@ -334,14 +341,14 @@ class LiftedNlp:
         m = self.n_points
         fz = (np.einsum("mij,mi->mj", s.a_z, fu.reshape(m, N_U))
               + np.einsum("mkj,mk->mj", s.k_z, ft.reshape(m, N_T))).ravel()
-        return fx + np.bincount(self.b_cols, weights=self.b_vals * fz[self.b_rows], minlength=self.n_x)
+        return fx + self._bt_csr @ fz
 
     def jacobian(self, x: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Non-zeros of ∂g/∂x in the order of `jac_sparsity`."""
         s = self._first_order(self.state(x, p))
         gx, gu, gt = self._jac_fn(s.x, s.u, s.tau, s.p)
         d = self._d_u(gu, s.a_z.ravel()) + self._d_t(gt, s.k_z.ravel())
-        out = self._db(d, self.b_vals)
+        out = self._db @ d
         out[self._jac_from_gx] += gx
         return out
 
@@ -362,8 +369,7 @@ class LiftedNlp:
             cross = np.matmul(np.matmul(a_z.transpose(0, 2, 1), ut), k_z)
             h += cross + cross.transpose(0, 2, 1)
         h += self._curv_of(s.z, phi_u + np.einsum("mku,mk->mu", j, phi_t))
-        local = h.ravel()[self._h_local] * self.b_vals[self._h_b[0]] * self.b_vals[self._h_b[1]]
-        return np.bincount(self._h_out, weights=local, minlength=self.hess_sparsity.nnz())
+        return self._h_map @ h.ravel()
 
 
 def _dense_pattern(sp: ca.Sparsity) -> np.ndarray:
