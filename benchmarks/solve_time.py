@@ -1,22 +1,26 @@
-"""Solve time of the headline gait OCP against the grid size, and against ADAM's symbolic dynamics.
+"""How fast the headline gait OCP solves: cold, warm-started, by route, against the grid, against ADAM.
 
-Run: `.venv/bin/python benchmarks/solve_time.py` (`--quick`: only N = 10, 20;
-the ADAM comparison needs the `bench` extra, else it is skipped with the reason).
+Run: `.venv/bin/python benchmarks/solve_time.py` (`--quick`: grids N = 10, 20 only, one cold solve;
+the ADAM rows need the `bench` extra, else they are skipped with the reason).
 
-Prints, in one run:
+Prints, in one run, for `experiments/optimal_gait.toml` (N = its `ocp.nodes_per_phase`, 10):
 
-1. for N = 10, 20, 40, 80 nodes per phase of `experiments/optimal_gait.toml`
-   (or the same config written below, if that file is absent): build time,
-   solve time, IPOPT iterations, status, the share of the solve spent inside
-   the Pinocchio bridge's callbacks, and ∫Στ² dt. If the largest grid is
-   predicted (from the smaller ones) to take longer than `BUDGET_S`, its
-   `max_iter` is capped and the output says so;
-2. the default grid (N = 20) with the dynamics rows from ADAM's symbolic
-   CasADi functions and IPOPT's exact Hessian, against the bridge: ratio of
-   solve times, iterations, and whether the objectives agree;
-3. where the time of the bridge solve at N = 20 goes: CasADi's per-function
-   wall times from `solver.stats()`, split into the bridge's callbacks (by
-   derivative order) and the rest, plus IPOPT's own time (linear algebra).
+1. the default grid from cold (the baseline as initial guess): solver build time (the NLP, then
+   IPOPT's nlpsol), IPOPT solve time (median of 5, wall and CPU), iterations and ∫Στ² dt, on the
+   lifted route (the default) and on the reference route (CasADi differentiating the whole MX graph,
+   the route of the earlier releases), and whether their ∫Στ² agree within 0.1 %;
+2. a warm-started re-solve after the ZMP margin changes from 5 mm to 6 mm (the same built solver, the
+   margin is an NLP parameter; primal and dual start from the 5 mm solution), against a cold solve at 6 mm;
+3. the stage-wise route for fatrop, beside IPOPT (or why it could not run);
+4. N = 10, 20, 40, 80 nodes per phase: build, solve, iterations, ms per iteration, and the growth
+   exponent of the solve time and of the time per iteration in N;
+5. the dynamics from ADAM's symbolic CasADi functions (reference route, CasADi's exact Hessian) against
+   the Pinocchio bridge on both routes;
+6. where the time of a lifted solve goes: IPOPT's own work (KKT factorisations, line search) against
+   the NLP callbacks, and the C++ library's second derivatives inside them.
+
+Times are wall-clock on this machine; the CPU time (all threads of this process) is printed beside them
+and the load average at the start and the end, since a loaded machine stretches wall times.
 """
 
 from __future__ import annotations
@@ -26,15 +30,17 @@ import contextlib
 import importlib.util
 import math
 import os
+import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
-from tripod_opt.config import Config, load_config, parse_config, replace_section
+from tripod_opt.config import Config, ConfigError, load_config, replace_section
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
@@ -43,29 +49,15 @@ ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENT = ROOT / "experiments" / "optimal_gait.toml"
 GRIDS = (10, 20, 40, 80)
 QUICK_GRIDS = (10, 20)
-DEFAULT_N = 20
-BUDGET_S = 240.0  # largest grid: cap max_iter when the predicted solve exceeds this (whole run < 15 min)
-TARGET_S = 2.0  # issue 4: default grid on a 2-core machine
-FIELD_S = 0.1  # the field's fastest whole-gait planners
-HEADLINE = {
-    "gait": {
-        "phases": [
-            {"swing_leg": 0, "duration_s": 0.3},
-            {"swing_leg": 1, "duration_s": 1.7},
-            {"swing_leg": 0, "duration_s": 0.3},
-            {"swing_leg": 2, "duration_s": 1.7},
-            {"swing_leg": 0, "duration_s": 0.3},
-            {"swing_leg": 3, "duration_s": 1.7},
-        ]
-    },
-    "stability": {"zmp_margin_m": 0.005},
-    "ocp": {"nodes_per_phase": DEFAULT_N, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0}},
-}
+COLD_REPEATS = 5
+WARM_MARGIN_M = 0.006
+# the issue's targets (2 cores): what the rows are compared with
+COLD_TARGET_S, BUILD_TARGET_S, WARM_TARGET_S, AGREE_REL = 1.0, 1.0, 0.2, 1e-3
 
 
 @contextlib.contextmanager
 def quiet_stdout():
-    """Silence file descriptor 1 (CasADi's `print_time` table of `GaitOcp.solve`), keep Python's own prints."""
+    """Silence file descriptor 1 (IPOPT's banner and CasADi's tables), keep Python's own prints."""
     sys.stdout.flush()
     saved = os.dup(1)
     with tempfile.TemporaryFile() as sink:
@@ -78,31 +70,152 @@ def quiet_stdout():
             os.close(saved)
 
 
-def base_config() -> tuple[Config, str]:
-    if EXPERIMENT.is_file():
-        return load_config(EXPERIMENT), str(EXPERIMENT.relative_to(ROOT))
-    return parse_config(HEADLINE), "the headline config written in this script (experiments/optimal_gait.toml absent)"
+def with_options(cfg: Config, n: int | None = None, route: str | None = None) -> Config:
+    cfg = replace_section(cfg, "ocp", ipopt={**cfg.ocp.ipopt, "print_level": 0})
+    if n is not None:
+        cfg = replace_section(cfg, "ocp", nodes_per_phase=n)
+    if route is not None:
+        cfg = replace_section(cfg, "ocp", route=route)
+    return cfg
 
 
-def grid_config(cfg: Config, n: int, max_iter: int | None = None) -> Config:
-    ipopt = {**cfg.ocp.ipopt, "print_level": 0}
-    if max_iter is not None:
-        ipopt["max_iter"] = max_iter
-    return replace_section(cfg, "ocp", nodes_per_phase=n, ipopt=ipopt)
+@dataclass(frozen=True)
+class Built:
+    ocp: GaitOcp
+    nlp_s: float  # GaitOcp(...): the NLP, its constants and the lifted evaluation plans
+    solver_s: float  # IPOPT's nlpsol on it
+
+    @property
+    def total_s(self) -> float:
+        return self.nlp_s + self.solver_s
 
 
-def build(robot: Robot, cfg: Config, bridge=None) -> tuple[GaitOcp, float]:
+def build(robot: Robot, cfg: Config, bridge=None, warm: bool = False) -> Built:
     start = time.perf_counter()
     ocp = GaitOcp(robot, build_gait(cfg.gait), cfg, bridge=bridge)
-    return ocp, time.perf_counter() - start
+    nlp_s = time.perf_counter() - start
+    return Built(ocp, nlp_s, ocp.build_solver(warm=warm))
 
 
-def solve(ocp: GaitOcp) -> OcpResult:
+@dataclass(frozen=True)
+class Timed:
+    result: OcpResult
+    wall_s: float
+    cpu_s: float
+
+
+def timed(solve: Callable[[], OcpResult]) -> Timed:
+    cpu = time.process_time()
     with quiet_stdout():
-        return ocp.solve()
+        result = solve()
+    return Timed(result, result.solve_time_s, time.process_time() - cpu)
 
 
-# --------------------------------------------------------------------------- ADAM route
+def repeated(solve: Callable[[], OcpResult], repeats: int) -> tuple[Timed, float, float]:
+    """The last run, and the medians of wall and CPU time over `repeats` runs."""
+    runs = [timed(solve) for _ in range(repeats)]
+    return runs[-1], statistics.median(r.wall_s for r in runs), statistics.median(r.cpu_s for r in runs)
+
+
+def tau_sq(result: OcpResult) -> float:
+    return result.cost_terms.get("tau_sq", math.nan)
+
+
+def rel(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def verdict(ok: bool) -> str:
+    return "meets" if ok else "MISSES"
+
+
+HEADER = f"{'':<34}{'build s':>8}{'solve s':>9}{'cpu s':>7}{'iter':>6}{'ms/it':>7}  {'∫Στ² dt':>13}  status"
+
+
+def line(label: str, build_s: float, wall_s: float, cpu_s: float, res: OcpResult) -> str:
+    per_it = wall_s / max(res.iterations, 1) * 1e3
+    return (f"{label:<34}{build_s:>8.2f}{wall_s:>9.3f}{cpu_s:>7.2f}{res.iterations:>6}{per_it:>7.1f}  "
+            f"{tau_sq(res):>13.7e}  {res.status}")
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def default_grid(robot: Robot, cfg: Config, repeats: int) -> tuple[Built, OcpResult]:
+    n = cfg.ocp.nodes_per_phase
+    print(f"\n1. Default grid (N = {n}), from cold: baseline initial guess, median of {repeats} solves")
+    print(HEADER)
+    lifted = build(robot, cfg)
+    last, wall, cpu = repeated(lifted.ocp.solve, repeats)
+    print(line("lifted route (default)", lifted.total_s, wall, cpu, last.result))
+    reference = build(robot, with_options(cfg, route="reference"))
+    ref = timed(reference.ocp.solve)
+    print(line("reference route (MX through bridge)", reference.total_s, ref.wall_s, ref.cpu_s, ref.result))
+    agree = rel(tau_sq(last.result), tau_sq(ref.result))
+    ocp = lifted.ocp
+    print(f"   {ocp.x.numel()} variables, {ocp.g.numel()} constraints, {ocp.grid.size} constraint points; lifted "
+          f"build = NLP {lifted.nlp_s:.2f} s + nlpsol {lifted.solver_s:.2f} s")
+    print(f"   cold solve {wall:.3f} s ≤ {COLD_TARGET_S:g} s: {verdict(wall <= COLD_TARGET_S)}; build "
+          f"{lifted.total_s:.2f} s ≤ {BUILD_TARGET_S:g} s: {verdict(lifted.total_s <= BUILD_TARGET_S)}; ∫Στ² lifted vs "
+          f"reference rel. diff {agree:.1e} ≤ {AGREE_REL:g}: {verdict(agree <= AGREE_REL)}; reference / lifted "
+          f"solve time {ref.wall_s / wall:.1f}×")
+    return lifted, last.result
+
+
+def warm_resolve(cfg: Config, lifted: Built, previous: OcpResult, repeats: int) -> None:
+    margin = cfg.stability.zmp_margin_m
+    print(f"\n2. Warm-started re-solve: ZMP margin {margin * 1e3:g} → {WARM_MARGIN_M * 1e3:g} mm (an NLP parameter: "
+          "the same NLP, its solvers kept), median of "
+          f"{repeats}")
+    print(HEADER)
+    moved = lifted.ocp.with_config(replace_section(cfg, "stability", zmp_margin_m=WARM_MARGIN_M))
+    warm_build = moved.build_solver(warm=True)
+    last, wall, cpu = repeated(lambda: moved.solve(warm=previous), repeats)
+    print(line(f"warm from the {margin * 1e3:g} mm solution", warm_build, wall, cpu, last.result))
+    cold = timed(moved.solve)
+    print(line("cold at 6 mm (for comparison)", 0.0, cold.wall_s, cold.cpu_s, cold.result))
+    worst = last.result.worst_violation.get("zmp", math.nan)
+    print(f"   warm re-solve {wall:.3f} s ≤ {WARM_TARGET_S:g} s: {verdict(wall <= WARM_TARGET_S)}; ∫Στ² warm vs cold "
+          f"rel. diff {rel(tau_sq(last.result), tau_sq(cold.result)):.1e}; worst ZMP row violation {worst:.1e}; "
+          f"build = the warm-start options' nlpsol on the same NLP, once per study")
+
+
+def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float) -> None:
+    print("\n3. Stage-wise route for fatrop (ocp.route = \"fatrop\"), beside IPOPT")
+    try:
+        fat_cfg = with_options(cfg, route="fatrop")
+    except ConfigError as error:
+        print(f"   not available: {error}")
+        return
+    print(HEADER)
+    try:
+        built = build(robot, fat_cfg)
+    except (ConfigError, ValueError, RuntimeError) as error:
+        print(f"   could not be built: {error}")
+        return
+    res = timed(built.ocp.solve)
+    print(line("fatrop (stage-wise)", built.total_s, res.wall_s, res.cpu_s, res.result))
+    print(line("IPOPT (lifted, section 1)", 0.0, ipopt_wall, math.nan, ipopt))
+    print(f"   ∫Στ² fatrop vs IPOPT rel. diff {rel(tau_sq(res.result), tau_sq(ipopt)):.1e} ≤ {AGREE_REL:g}: "
+          f"{verdict(rel(tau_sq(res.result), tau_sq(ipopt)) <= AGREE_REL)}")
+
+
+def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
+    print(f"\n4. Grid size: N nodes per phase, lifted route, from cold, one solve each")
+    print(f"{'N':<6}{'points':>7}{'vars':>7}{'rows':>7}" + HEADER[34:])
+    rows = []
+    for n in sizes:
+        built = build(robot, with_options(cfg, n=n))
+        res = timed(built.ocp.solve)
+        ocp = built.ocp
+        rows.append((n, res))
+        print(f"{n:<6}{ocp.grid.size:>7}{ocp.x.numel():>7}{ocp.g.numel():>7}"
+              + line("", built.total_s, res.wall_s, res.cpu_s, res.result)[34:], flush=True)
+    (n0, first), (n1, last) = rows[0], rows[-1]
+    growth = math.log(last.wall_s / first.wall_s) / math.log(n1 / n0)
+    per_it = math.log((last.wall_s / last.result.iterations) / (first.wall_s / first.result.iterations)) / math.log(n1 / n0)
+    print(f"   solve time ∝ N^{growth:.2f}, time per iteration ∝ N^{per_it:.2f} from N = {n0} to {n1}: "
+          f"{'no faster than linear' if growth <= 1.0 + 0.05 else 'FASTER than linear'}")
 
 
 class _NoStats:
@@ -115,7 +228,7 @@ class _NoStats:
 
 
 class AdamDynamics:
-    """`GaitOcp` bridge whose inverse dynamics are ADAM's one-point SX function mapped over M points."""
+    """`GaitOcp` bridge (reference route) whose inverse dynamics are ADAM's one-point SX function mapped."""
 
     def __init__(self, point_function: ca.Function):
         self.point_function = point_function
@@ -133,176 +246,69 @@ def adam_point_function(robot: Robot) -> tuple[ca.Function | None, str]:
     return module.adam_inverse_dynamics(str(robot.urdf_path), robot.body_height_m)
 
 
-# --------------------------------------------------------------------------- time breakdown
+def adam(robot: Robot, cfg: Config, lifted: OcpResult, lifted_wall: float) -> None:
+    n = cfg.ocp.nodes_per_phase
+    print(f"\n5. ADAM's symbolic dynamics (SX, CasADi's exact Hessian; reference route) against the bridge, N = {n}")
+    point_function, status = adam_point_function(robot)
+    if point_function is None:
+        print(f"   skipped: {status}")
+        return
+    print(HEADER)
+    built = build(robot, with_options(cfg, route="reference"), bridge=AdamDynamics(point_function))
+    res = timed(built.ocp.solve)
+    print(line("ADAM (reference route)", built.total_s, res.wall_s, res.cpu_s, res.result))
+    print(line("Pinocchio, lifted (section 1)", 0.0, lifted_wall, math.nan, lifted))
+    print(f"   ADAM / lifted solve time {res.wall_s / lifted_wall:.1f}×; ∫Στ² rel. diff "
+          f"{rel(tau_sq(res.result), tau_sq(lifted)):.1e}")
 
 
-def breakdown(ocp: GaitOcp) -> tuple[float, dict, dict, int]:
-    """Re-solve `ocp` with a solver of our own: wall time, solver.stats(), bridge stats, iterations."""
-    solver = ca.nlpsol("s", "ipopt", {"x": ocp.x, "f": ocp.f, "g": ocp.g},
-                       {"ipopt": ocp.ipopt_options(), "print_time": False, "error_on_fail": False})
-    ocp.bridge.stats.reset()
-    start = time.perf_counter()
-    solver(x0=ocp.x0, lbx=ocp.lbx, ubx=ocp.ubx, lbg=ocp.lbg, ubg=ocp.ubg)
-    elapsed = time.perf_counter() - start
+def breakdown(lifted: Built) -> None:
+    ocp = lifted.ocp
+    solver, _, _ = ocp._solver(ocp._options(warm=False), hooked=False)
+    res = timed(ocp.solve)
     stats = solver.stats()
-    return elapsed, stats, ocp.bridge.stats.as_dict(), int(stats["iter_count"])
-
-
-def print_breakdown(ocp: GaitOcp) -> None:
-    elapsed, stats, bridge, iterations = breakdown(ocp)
-    n_points, n_x, n_g = ocp.grid.size, int(ocp.x.numel()), int(ocp.g.numel())
-    print(f"\nWhere the time goes: bridge solve, N = {ocp.transcription.nodes_per_phase} "
-          f"({n_points} constraint points, {n_x} variables, {n_g} constraints), re-solved: "
-          f"{elapsed:.2f} s, {iterations} iterations, {elapsed / max(iterations, 1) * 1e3:.0f} ms/iteration")
-    print(f"{'CasADi function':<16}{'calls':>7}{'t_wall s':>10}{'ms/call':>9}{'share':>7}")
-    names = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
-    in_functions = 0.0
-    for name in names:
+    bridge = ocp.bridge.stats
+    total = float(stats["t_wall_total"])
+    print(f"\n6. Where a lifted solve's {total:.3f} s go ({res.result.iterations} iterations)")
+    print(f"{'':<34}{'calls':>6}{'wall s':>8}{'ms/call':>9}{'share':>7}")
+    callbacks = 0.0
+    for name, label in (("nlp_f", "f"), ("nlp_g", "g (and τ, ∂τ/∂u: one pass)"), ("nlp_grad_f", "∇f"),
+                        ("nlp_jac_g", "∂g/∂x"), ("nlp_hess_l", "∇²L")):
         calls, wall = int(stats.get(f"n_call_{name}", 0)), float(stats.get(f"t_wall_{name}", 0.0))
-        in_functions += wall
-        print(f"{name:<16}{calls:>7}{wall:>10.3f}{wall / max(calls, 1) * 1e3:>9.2f}{wall / elapsed:>7.0%}")
-    ipopt_own = elapsed - in_functions
-    print(f"{'IPOPT itself':<16}{'':>7}{ipopt_own:>10.3f}{'':>9}{ipopt_own / elapsed:>7.0%}"
-          "   (KKT factorisation, line search: total − function evaluations)")
-
-    print(f"\n{'bridge callbacks':<16}{'calls':>7}{'cached':>7}{'s':>9}{'µs/point':>10}{'share':>7}")
-    for order, data in bridge.items():
-        computed = data["points"] - data["cached"] * n_points
-        per_point = data["seconds"] / computed * 1e6 if computed > 0 else float("nan")
-        print(f"{order:<16}{data['calls']:>7}{data['cached']:>7}{data['seconds']:>9.3f}{per_point:>10.1f}"
-              f"{data['seconds'] / elapsed:>7.0%}")
-    hess_wall = float(stats.get("t_wall_nlp_hess_l", 0.0))
-    hess_bridge = bridge["hessian"]["seconds"]
-    hess_calls = max(int(stats.get("n_call_nlp_hess_l", 0)), 1)
-    first_bridge = bridge["value"]["seconds"] + bridge["jacobian"]["seconds"]
-    casadi_rest = in_functions - hess_bridge - first_bridge
-    print(f"\nnlp_hess_l: {hess_wall:.2f} s = bridge second-derivative callback {hess_bridge:.2f} s "
-          f"({hess_bridge / hess_calls * 1e3:.0f} ms/call: central differences in q of the analytical "
-          f"Jacobians, 2 × 9 Jacobian evaluations per point) + CasADi's MX virtual machine "
-          f"{hess_wall - hess_bridge:.2f} s ({(hess_wall - hess_bridge) / hess_calls * 1e3:.0f} ms/call)")
-    print(f"Totals: bridge value + Jacobian {first_bridge:.2f} s ({first_bridge / elapsed:.0%}), "
-          f"bridge Hessian {hess_bridge:.2f} s ({hess_bridge / elapsed:.0%}), CasADi MX evaluation outside "
-          f"the bridge {casadi_rest:.2f} s ({casadi_rest / elapsed:.0%}), IPOPT itself {ipopt_own:.2f} s "
-          f"({ipopt_own / elapsed:.0%})")
-    per_iter_ms = elapsed / max(iterations, 1) * 1e3
-    print(f"Target ≤ {TARGET_S:g} s at {iterations} iterations needs ≤ {TARGET_S / max(iterations, 1) * 1e3:.0f} "
-          f"ms/iteration (now {per_iter_ms:.0f}); the field's ~{FIELD_S * 1e3:.0f} ms needs "
-          f"≤ {FIELD_S / max(iterations, 1) * 1e3:.1f} ms/iteration.")
-
-
-class TrivialDynamics(AdamDynamics):
-    """Cheap SX stand-in for the dynamics (same shapes, nonlinear in q, v): the cost of the rest of the NLP graph."""
-
-    def __init__(self):
-        q, v, a, f = ca.SX.sym("q", 9), ca.SX.sym("v", 9), ca.SX.sym("a", 9), ca.SX.sym("f", 6)
-        tau = a + ca.sin(q) * v * v + ca.vertcat(f, f[:3]) * ca.cos(q)
-        super().__init__(ca.Function("trivial_dynamics", [q, v, a, f], [tau]))
-
-
-def hessian_call_ms(ocp: GaitOcp, repeats: int = 3) -> tuple[float, int]:
-    """ms per nlp_hess_l evaluation at (near) the warm start, all multipliers 1; its MX instruction count."""
-    solver = ca.nlpsol("s", "ipopt", {"x": ocp.x, "f": ocp.f, "g": ocp.g}, {"ipopt": ocp.ipopt_options()})
-    hess = solver.get_function("nlp_hess_l")
-    args = {"x": ocp.x0, "p": [], "lam_f": 1.0, "lam_g": np.ones(int(ocp.g.numel()))}
-    hess.call(args)
-    start = time.perf_counter()
-    for k in range(repeats):
-        hess.call({**args, "x": ocp.x0 + 1e-7 * (k + 1)})
-    return (time.perf_counter() - start) / repeats * 1e3, int(hess.n_instructions())
-
-
-def print_hessian_split(robot: Robot, cfg: Config, ocp_bridge: GaitOcp, adam: AdamDynamics | None) -> None:
-    print(f"\nnlp_hess_l alone at the warm start, N = {DEFAULT_N}, by dynamics route (mean of 3 calls):")
-    routes = [("Pinocchio bridge", ocp_bridge), ("trivial SX stand-in (no dynamics cost)",
-                                                 build(robot, cfg, TrivialDynamics())[0])]
-    if adam is not None:
-        routes.append(("ADAM SX", build(robot, cfg, adam)[0]))
-    for label, ocp in routes:
-        ms, instructions = hessian_call_ms(ocp)
-        print(f"  {label:<40}{ms:>8.1f} ms/call  ({instructions} MX instructions)")
-
-
-# --------------------------------------------------------------------------- main
-
-
-def predict_per_iteration(results: dict, n: int) -> float:
-    """Seconds per IPOPT iteration at N = n, from a power law through the two largest grids solved."""
-    sizes = sorted(results)[-2:]
-    per = [results[k][1].solve_time_s / max(results[k][1].iterations, 1) for k in sizes]
-    if len(sizes) == 1:
-        return per[0] * n / sizes[0]
-    # at least quadratic: the bridge's second-order callback output has (9 M)² rows, and CasADi's handling of
-    # it in nlp_hess_l grows with M² (an uncapped N = 80 ran > 6 min on a loaded 2-core machine)
-    power = max(math.log(per[1] / per[0]) / math.log(sizes[1] / sizes[0]), 2.0)
-    return per[1] * (n / sizes[1]) ** power
-
-
-def row(n: int, build_s: float, res: OcpResult, note: str = "") -> str:
-    share = res.bridge_time_s / res.solve_time_s if res.solve_time_s > 0 else float("nan")
-    tau_sq = res.cost_terms.get("tau_sq", float("nan"))
-    return (f"{n:>4}{build_s:>9.2f}{res.solve_time_s:>10.2f}{res.iterations:>6}  {res.status:<28}"
-            f"{share:>7.0%}{tau_sq:>14.6e}{res.solve_time_s / max(res.iterations, 1) * 1e3:>9.0f}  {note}")
+        callbacks += wall
+        print(f"{label:<34}{calls:>6}{wall:>8.3f}{wall / max(calls, 1) * 1e3:>9.2f}{wall / total:>7.0%}")
+    second = bridge.hessian
+    print(f"{'  of which Pinocchio 2nd order':<34}{second.calls:>6}{second.seconds:>8.3f}"
+          f"{second.seconds / max(second.calls, 1) * 1e3:>9.2f}{second.seconds / total:>7.0%}")
+    first = bridge.jacobian
+    print(f"{'  Pinocchio τ and ∂τ/∂u':<34}{first.calls:>6}{first.seconds:>8.3f}"
+          f"{first.seconds / max(first.calls, 1) * 1e3:>9.2f}{first.seconds / total:>7.0%}")
+    own = total - callbacks
+    print(f"{'IPOPT itself (MUMPS, line search)':<34}{res.result.iterations:>6}{own:>8.3f}"
+          f"{own / max(res.result.iterations, 1) * 1e3:>9.2f}{own / total:>7.0%}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="only N = 10, 20")
+    parser.add_argument("--quick", action="store_true", help="N = 10, 20 only and one cold solve")
     args = parser.parse_args()
-    wall_start = time.perf_counter()
-
+    started = time.perf_counter()
     robot = load_robot()
-    cfg, source = base_config()
-    print(f"Gait OCP solve time: {source}; trunk {cfg.ocp.trunk.mode}, ZMP margin "
-          f"{cfg.stability.zmp_margin_m * 1e3:g} mm, Hessian {cfg.ocp.hessian}, scheme {cfg.ocp.scheme}, "
-          f"{cfg.ocp.points_per_interval} constraint points per interval; {os.cpu_count()} CPUs")
-    header = (f"{'N':>4}{'build s':>9}{'solve s':>10}{'iter':>6}  {'status':<28}{'bridge':>7}"
-              f"{'∫Στ² dt':>14}{'ms/iter':>9}")
-    print(header)
-    print("-" * len(header))
-    results: dict[int, tuple[GaitOcp, OcpResult, float]] = {}
-    for n in QUICK_GRIDS if args.quick else GRIDS:
-        max_iter, note = None, ""
-        if n == GRIDS[-1] and results:
-            # per-iteration cost ~ N^p (p ≥ 2) from the two largest grids so far; iterations like them (+50 %)
-            per_iter = predict_per_iteration(results, n)
-            expected_iter = int(1.5 * max(r.iterations for _, r, _ in results.values()))
-            predicted = per_iter * expected_iter
-            if predicted > BUDGET_S:
-                max_iter = max(int(BUDGET_S / per_iter), 5)
-                note = f"max_iter capped at {max_iter} (predicted {predicted:.0f} s uncapped)"
-        ocp, build_s = build(robot, grid_config(cfg, n, max_iter))
-        res = solve(ocp)
-        results[n] = (ocp, res, build_s)
-        print(row(n, build_s, res, note), flush=True)
-    print("bridge = time inside the Pinocchio bridge's callbacks / solve time; ∫Στ² dt = cost_terms['tau_sq'] "
-          "[N² m² s]")
-
-    ocp_bridge, res_bridge, build_bridge = results[DEFAULT_N]
-    adam_one, status = adam_point_function(robot)
-    print(f"\nADAM route, N = {DEFAULT_N}: dynamics rows from ADAM's symbolic CasADi (SX) functions mapped over the "
-          "points, IPOPT exact Hessian (CasADi AD)")
-    if adam_one is None:
-        print(f"  skipped: {status}")
-    else:
-        ocp_adam, build_adam = build(robot, grid_config(cfg, DEFAULT_N), AdamDynamics(adam_one))
-        res_adam = solve(ocp_adam)
-        print(header)
-        print("-" * len(header))
-        print(row(DEFAULT_N, build_bridge, res_bridge, "Pinocchio bridge (row above)"))
-        print(row(DEFAULT_N, build_adam, res_adam, "ADAM (bridge share n/a)"))
-        tau_b, tau_a = res_bridge.cost_terms["tau_sq"], res_adam.cost_terms["tau_sq"]
-        rel = abs(tau_a - tau_b) / max(abs(tau_b), 1e-300)
-        obj_rel = abs(res_adam.objective - res_bridge.objective) / max(abs(res_bridge.objective), 1e-300)
-        agree = "agree" if rel < 1e-4 and res_adam.success and res_bridge.success else "DISAGREE"
-        print(f"solve time ADAM / bridge = {res_adam.solve_time_s / res_bridge.solve_time_s:.2f}  "
-              f"({res_adam.solve_time_s:.2f} s / {res_bridge.solve_time_s:.2f} s); iterations ADAM "
-              f"{res_adam.iterations}, bridge {res_bridge.iterations}; objectives {agree}: ∫Στ² dt "
-              f"{tau_a:.6e} vs {tau_b:.6e} (rel. diff {rel:.1e}), scaled objective rel. diff {obj_rel:.1e}")
-
-    print_breakdown(ocp_bridge)
-    print_hessian_split(robot, grid_config(cfg, DEFAULT_N), ocp_bridge,
-                        None if adam_one is None else AdamDynamics(adam_one))
-    print(f"\nTotal benchmark wall time {time.perf_counter() - wall_start:.0f} s")
+    cfg = with_options(load_config(EXPERIMENT))
+    load = os.getloadavg()[0]
+    print(f"Gait OCP solve time: {EXPERIMENT.relative_to(ROOT)}; trunk {cfg.ocp.trunk.mode}, ZMP margin "
+          f"{cfg.stability.zmp_margin_m * 1e3:g} mm, scheme {cfg.ocp.scheme}, {cfg.ocp.points_per_interval} "
+          f"constraint points per interval; {os.cpu_count()} CPUs, load average {load:.1f}")
+    repeats = 1 if args.quick else COLD_REPEATS
+    lifted, cold = default_grid(robot, cfg, repeats)
+    cold_wall = cold.solve_time_s
+    warm_resolve(cfg, lifted, cold, repeats)
+    fatrop_route(robot, cfg, cold, cold_wall)
+    grids(robot, cfg, QUICK_GRIDS if args.quick else GRIDS)
+    adam(robot, cfg, cold, cold_wall)
+    breakdown(lifted)
+    print(f"\nBenchmark wall time {time.perf_counter() - started:.0f} s; load average {load:.1f} at the start, "
+          f"{os.getloadavg()[0]:.1f} at the end")
 
 
 if __name__ == "__main__":

@@ -514,6 +514,20 @@ class GaitOcp:
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
+    def _options(self, warm: bool) -> dict:
+        options = self.ipopt_options()
+        return {**WARM_START_IPOPT, **options} if warm else options
+
+    def build_solver(self, warm: bool = False, hooked: bool = False) -> float:
+        """Build the IPOPT solver that `solve` (with a warm start, or with a progress hook) will use, once;
+        returns the seconds it took (0 when it was already built)."""
+        options = self._options(warm)
+        if (repr(sorted(options.items())), hooked) in self._solvers:
+            return 0.0
+        start = time.perf_counter()
+        self._solver(options, hooked)
+        return time.perf_counter() - start
+
     def _solver(self, options: dict, hooked: bool) -> tuple:
         """nlpsol for these IPOPT options, built once and kept (with the callbacks it must outlive)."""
         key = (repr(sorted(options.items())), hooked)
@@ -541,12 +555,11 @@ class GaitOcp:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
         when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). The solver is built on the
         first call and reused by the next ones (also by `with_config` copies)."""
-        options = self.ipopt_options()
+        options = self._options(warm=warm is not None)
         start_args = {"x0": self.x0}
         if warm is not None:
             if warm.x.size != self.x.numel() or warm.lam_g is None or warm.lam_g.size != self.g.numel():
                 raise ValueError("warm start: the previous solution has another NLP shape")
-            options = {**WARM_START_IPOPT, **options}
             start_args = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
         solver, hook, _ = self._solver(options, hooked=progress is not None or should_stop is not None)
         if hook is not None:
