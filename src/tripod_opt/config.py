@@ -45,6 +45,7 @@ class ExperimentConfig:
 class RobotConfig:
     urdf: str = ""  # empty: the package's robot/tripod.urdf; relative paths are relative to the config file
     knee_branch: tuple[int, ...] = (-1, 1, 1)  # sign of the knee angle per leg (paper eq. 2 branch)
+    armature_kgm2: float = 0.0  # reflected rotor inertia added to each joint's diagonal of M (0: the paper's model)
 
 
 @dataclass(frozen=True)
@@ -119,6 +120,7 @@ class OcpConfig:
     scheme: str = "hermite_simpson"  # or "linear_acceleration" (see transcription.py)
     points_per_interval: int = 4  # uniform constraint points per interval (even: Simpson quadrature)
     start: str = "baseline"  # warm start
+    starts: int = 1  # best of K starts: the baseline, then coarse-to-fine and perturbed ones (ocp/multistart.py)
     zmp_buffer_m: float = 1e-4  # added to the ZMP margin at the constraint points so it holds between them
     limit_buffer_rad: float = 1e-3  # joint position limits tightened by this at the points, for the same reason
     hessian: str = "exact"  # "exact" (finite differences of the analytical Jacobians) or "limited-memory"
@@ -170,6 +172,24 @@ class GripConfig:
 
 
 @dataclass(frozen=True)
+class ServoConfig:
+    """The actuator `[servo]` every joint is sized against: a DC servo's linear torque–speed line. SI units.
+
+    Zero for the stall torque or the no-load speed means "the URDF's limit" (effort, velocity): the
+    package's URDF carries an SG90-class micro servo's datasheet values, the labelled default example.
+    """
+
+    name: str = "URDF limits (SG90-class micro servo)"
+    """Label of the spec in summary.json and the figure."""
+    stall_torque_Nm: float = 0.0
+    """Torque at zero speed [N m]; the line falls to zero at the no-load speed. 0: the URDF's effort limit."""
+    no_load_speed_rad_s: float = 0.0
+    """Speed at zero torque [rad/s]. 0: the URDF's velocity limit."""
+    rated_torque_Nm: float = 0.0
+    """Continuous (thermal) torque the RMS torque must stay under [N m]; 0: not checked."""
+
+
+@dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -180,6 +200,7 @@ class Config:
     output: OutputConfig = field(default_factory=OutputConfig)
     ocp: OcpConfig = field(default_factory=OcpConfig)
     grip: GripConfig = field(default_factory=GripConfig)
+    servo: ServoConfig = field(default_factory=ServoConfig)
     source: str = ""  # path of the TOML file, set by load_config
 
     def urdf_path(self) -> Path | None:
@@ -307,6 +328,9 @@ def validate(cfg: Config) -> None:
     _require(o.weights.tau_sq + o.weights.peak_tau + o.weights.energy > 0, "ocp.weights",
              "at least one of tau_sq, peak_tau, energy must be > 0")
     validate_grip(cfg.grip)
+    validate_servo(cfg.servo)
+    _require(cfg.robot.armature_kgm2 >= 0, "robot.armature_kgm2", f"must be >= 0, got {cfg.robot.armature_kgm2}")
+    _require(o.starts >= 1, "ocp.starts", f"must be >= 1, got {o.starts}")
 
 
 def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
@@ -325,6 +349,12 @@ def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
             f"must be > 0, got {cfg.friction_mu}")
     require(cfg.polygon_facets >= 4 and cfg.polygon_facets % 4 == 0, "polygon_facets",
             f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
+
+
+def validate_servo(cfg: ServoConfig) -> None:
+    """Range checks of a `[servo]` table; raises ConfigError with the dotted field name."""
+    for key in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm"):
+        _require(getattr(cfg, key) >= 0, f"servo.{key}", f"must be >= 0 (0: the URDF's limit), got {getattr(cfg, key)}")
 
 
 def parse_config(table: dict, source: str = "") -> Config:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
+from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.checks.diagnose import Diagnosis, diagnose
 from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
 from tripod_opt.checks.verify import verification_summary, verify_solution
@@ -27,7 +28,9 @@ from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import sample_times
-from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.multistart import solve_best_of
+from tripod_opt.ocp.problem import GaitOcp, OcpResult
+from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.report import report_markdown
 from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
 
@@ -72,7 +75,7 @@ def baseline_gait_config(cfg: Config) -> GaitConfig:
 
 def prepare(cfg: Config) -> Prepared:
     """Load the robot and check every foothold is reachable; raises ConfigError naming the field."""
-    robot = load_robot(cfg.urdf_path() or DEFAULT_URDF)
+    robot = load_robot(cfg.urdf_path() or DEFAULT_URDF, cfg.robot.armature_kgm2)
     gait = build_gait(cfg.gait)
     base_gait = build_gait(baseline_gait_config(cfg))
     for g in (gait, base_gait):
@@ -96,40 +99,65 @@ class OptimalRun:
     analysis: GaitAnalysis | None  # None when the OCP was not solved
     simulations: tuple[SimulationResult, SimulationResult] | None  # open loop, restarted; None if switched off
     diagnosis: Diagnosis | None  # only when the OCP was not solved
+    result: OcpResult | None = None  # the solver's result: x and multipliers, a warm start for a neighbour
 
     @property
     def solved(self) -> bool:
         return self.analysis is not None
 
 
-def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None) -> OptimalRun:
-    """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none."""
+def best_of_k(ocp: GaitOcp, first: OcpResult, cfg: Config, log: Log) -> tuple[OcpResult, dict | None]:
+    """`ocp.starts` = K: the best of `first` and K − 1 other starts (`ocp.multistart`), and their record.
+
+    A first start that was not the baseline (a neighbour's solution in a sweep) and failed is always followed
+    by the baseline, so a bad warm start alone never makes a point fail. K = 1 otherwise returns `first`.
+    """
+    count = cfg.ocp.starts
+    if count == 1 and not first.success and first.start != "baseline":
+        count = 2
+    if count == 1:
+        return first, None
+    best = solve_best_of(ocp, first, count, log)
+    summary = best.summary()
+    log(f"best of {count} starts: {summary['best']} ({summary['reached_best']} reached it)")
+    return best.best, summary
+
+
+def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
+                start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
+    """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
+
+    `start` replaces the baseline as the initial guess, `warm` is a result of the same NLP shape to start
+    from (primal and dual values); the study runner passes a neighbour's solution through them.
+    """
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
         cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(
             cfg.ocp, ipopt={"output_file": str(ipopt_log), "file_print_level": 5, **cfg.ocp.ipopt}))
-    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start)
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; solving with IPOPT "
         f"(warm start: {ocp.guess.source})")
-    result = ocp.solve()
+    result, starts = best_of_k(ocp, ocp.solve(warm=warm), cfg, log)
     log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
              "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
+    if starts is not None:
+        entry["starts"] = starts
     if not result.success:
         diagnosis = diagnose(ocp, progress=log)
         text = diagnosis.text()
         log.error(text)
         entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
-        return OptimalRun(entry, None, None, diagnosis)
+        return OptimalRun(entry, None, None, diagnosis, result)
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
     log("verifying on a grid 10x finer than the collocation grid")
     entry["verification"] = verification_summary(verify_solution(ocp, result.x, refine=10))
     if not cfg.output.simulate:
-        return OptimalRun(entry, analysis, None, None)
+        return OptimalRun(entry, analysis, None, None, result)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     motion = functools.partial(ocp.trajectory, result.x)
@@ -137,7 +165,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     restarted = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt, restart_s=0.1)
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return OptimalRun(entry, analysis, (open_loop, restarted), None)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None, result)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -167,12 +195,19 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
                 status = EXIT_INFEASIBLE
         for name, (_, analysis) in runs.items():
             write_trajectory(out / f"trajectory_{name}.npz", analysis)
+        servo = servo_spec(cfg.servo, prep.robot)
+        sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
+        for name, (_, joints) in sizing.items():
+            summary["gaits"][name]["servo"] = servo_summary(servo, joints)
         log("writing figures")
         from tripod_opt.outputs.animation import write_animation  # plots are a leaf: imported only when drawing
         from tripod_opt.outputs.plots import write_figures
+        from tripod_opt.outputs.servo_figure import plot_servo
         from tripod_opt.outputs.simulation_figure import plot_simulation
 
         write_figures(out, prep.robot, runs, cfg.stability.zmp_margin_m)
+        if sizing:
+            plot_servo(out / "servo.png", servo, sizing)
         if optimal is not None and optimal.simulations is not None:
             plot_simulation(out / "forward_simulation_open_loop.png", optimal.simulations[0])
             plot_simulation(out / "forward_simulation_restarted.png", optimal.simulations[1])

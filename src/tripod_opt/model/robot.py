@@ -80,11 +80,14 @@ def _planar_root_joint() -> pin.JointModelComposite:
     return root
 
 
-def load_robot(urdf_path: str | Path = DEFAULT_URDF) -> Robot:
+def load_robot(urdf_path: str | Path = DEFAULT_URDF, armature_kgm2: float = 0.0) -> Robot:
     """Load the URDF onto a planar base with gravity (0, −9.81, 0) m/s².
 
     The root joint is placed at z = h, where h is read from the foot pins, so
     the trunk moves in the plane z = h and the feet touch the wall z = 0.
+    `armature_kgm2` is each actuated joint's reflected rotor inertia (gear ratio² × rotor inertia), put in
+    Pinocchio's `model.armature`: RNEA, CRBA and ABA then add it to the joint's diagonal of M, so every
+    layer (baseline, optimum, verification, simulation) sees the same actuator.
     """
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
@@ -93,6 +96,9 @@ def load_robot(urdf_path: str | Path = DEFAULT_URDF) -> Robot:
     if model.nq != NQ or model.nv != NQ:
         raise ValueError(f"robot.urdf: expected 6 revolute joints (nq = 9 with the base), got nq = {model.nq}")
     model.gravity.linear = GRAVITY_W.copy()
+    armature = np.zeros(model.nv)
+    armature[BASE_DOF:] = armature_kgm2  # the planar base is not actuated: no rotor on it
+    model.armature = armature
 
     legs = []
     foot_ids = []

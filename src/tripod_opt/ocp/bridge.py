@@ -128,6 +128,7 @@ def split_planar_base(model: pin.Model) -> pin.Model:
         split.addFrame(copy, False)
     split.lowerPositionLimit = model.lowerPositionLimit.copy()
     split.upperPositionLimit = model.upperPositionLimit.copy()
+    split.armature = model.armature.copy()  # reflected rotor inertia (robot.armature_kgm2): same dynamics
     return split
 
 
