@@ -1,0 +1,187 @@
+"""The study's tidy table: one row per point, flattened from the point's record, written as CSV.
+
+Rows are derived on the client from the stored records (`store`), never on the workers, so a column added
+here appears for old points too, without re-running them. Column names carry their SI unit; the figures
+convert to display units through `METRICS`. Joints are hip1, knee1, hip2, knee2, hip3, knee3.
+
+CSV only: the table has tens of rows and a few dozen columns, which CSV holds exactly (floats written with
+`repr`); Parquet would add pyarrow (tens of MB) for no gain at this size.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tripod_opt.study.store import write_text_atomic
+
+JOINTS = ("hip1", "knee1", "hip2", "knee2", "hip3", "knee3")
+VERIFY_TOL = 1e-6  # a fine-grid check "holds" when its worst violation (physical units) is at most this
+
+
+@dataclass(frozen=True)
+class Metric:
+    label: str
+    unit: str  # display unit
+    scale: float  # display value = SI value × scale
+
+
+METRICS = {
+    "tau_sq_integral_N2m2s": Metric("optimum ∫Στ² dt", "N²m²s", 1.0),
+    "baseline_tau_sq_integral_N2m2s": Metric("baseline ∫Στ² dt", "N²m²s", 1.0),
+    "tau_sq_ratio": Metric("∫Στ² dt, optimum / baseline", "–", 1.0),
+    "max_peak_abs_tau_Nm": Metric("optimum max peak |τ|", "mN·m", 1e3),
+    "baseline_max_peak_abs_tau_Nm": Metric("baseline max peak |τ|", "mN·m", 1e3),
+    "max_rms_tau_Nm": Metric("optimum max RMS τ", "mN·m", 1e3),
+    "energy_J": Metric("optimum energy ∫Σ|τq̇| dt", "mJ", 1e3),
+    "zmp_min_margin_m": Metric("optimum min ZMP margin", "mm", 1e3),
+    "servo_min_margin_Nm": Metric("optimum servo torque margin (worst joint)", "mN·m", 1e3),
+    "cycle_s": Metric("cycle time", "s", 1.0),
+    "stride_m": Metric("stride", "mm", 1e3),
+    "climb_speed_m_s": Metric("climbing speed", "mm/s", 1e3),
+    "iterations": Metric("IPOPT iterations", "–", 1.0),
+    "solve_time_s": Metric("IPOPT time", "s", 1.0),
+}
+DEFAULT_METRICS = ("tau_sq_ratio", "tau_sq_integral_N2m2s", "max_peak_abs_tau_Nm", "energy_J", "zmp_min_margin_m")
+
+
+def metric_name(name: str) -> Metric | None:
+    """The metric of a column name, with an optional "max:" prefix (maximise it in a Pareto front)."""
+    return METRICS.get(name.removeprefix("max:"))
+
+
+def _get(entry: dict | None, *keys: str) -> Any:
+    for key in keys:
+        if not isinstance(entry, dict) or key not in entry:
+            return None
+        entry = entry[key]
+    return entry
+
+
+def _nan(value: Any) -> float:
+    return float("nan") if value is None else float(value)
+
+
+def verification_held(entry: dict | None) -> bool | None:
+    """Every enforced fine-grid check within VERIFY_TOL; None when there was no verification (no optimum)."""
+    checks = _get(entry, "verification")
+    if not checks:
+        return None
+    return all(c["violation"] <= VERIFY_TOL for c in checks.values() if c["enforced"])
+
+
+def worst_check(entry: dict | None) -> str:
+    """The enforced check with the largest violation, as "family = value unit"."""
+    checks = {k: c for k, c in (_get(entry, "verification") or {}).items() if c["enforced"]}
+    if not checks:
+        return ""
+    name, c = max(checks.items(), key=lambda kv: kv[1]["violation"])
+    return f"{name} = {c['violation']:.3g} {c['unit']}"
+
+
+def row_of(record: dict) -> dict[str, Any]:
+    """The table row of one point's record (`point.PointOutcome.record`)."""
+    base, opt = _get(record, "gaits", "baseline"), _get(record, "gaits", "optimal")
+    row: dict[str, Any] = {"point": record["point"], "config_hash": record["config_hash"]}
+    row.update(record["values"])
+    starts = _get(opt, "starts")
+    row.update({
+        "status": record["status"],
+        "solver_status": _get(opt, "solver", "status") or "",
+        "start": _get(opt, "solver", "start") or "",
+        "warm_from_point": _get(record, "warm_start", "from_point"),
+        "warm_mode": _get(record, "warm_start", "mode") or "",
+        "iterations": _get(opt, "solver", "iterations"),
+        "solve_time_s": _get(opt, "solver", "solve_time_s"),
+        "wall_time_s": record.get("wall_time_s"),
+        "cycle_s": record.get("cycle_s"),
+        "stride_m": record.get("stride_m"),
+        "climb_speed_m_s": (record["stride_m"] / record["cycle_s"]) if record.get("cycle_s") else None,
+    })
+    for prefix, entry in (("", opt), ("baseline_", base)):
+        tau_sq = _get(entry, "tau_sq_integral_N2m2s")
+        peaks = _get(entry, "peak_abs_tau_Nm")
+        row[f"{prefix}tau_sq_integral_N2m2s"] = tau_sq
+        row[f"{prefix}max_peak_abs_tau_Nm"] = max(peaks) if peaks else None
+        row[f"{prefix}energy_J"] = _get(entry, "energy_J")
+    b, o = row["baseline_tau_sq_integral_N2m2s"], row["tau_sq_integral_N2m2s"]
+    row["tau_sq_ratio"] = o / b if o is not None and b else None
+    peaks, rms = _get(opt, "peak_abs_tau_Nm") or [None] * 6, _get(opt, "rms_tau_Nm") or [None] * 6
+    row["max_rms_tau_Nm"] = max(rms) if rms[0] is not None else None
+    for j, name in enumerate(JOINTS):
+        row[f"peak_abs_tau_{name}_Nm"] = peaks[j]
+    for j, name in enumerate(JOINTS):
+        row[f"rms_tau_{name}_Nm"] = rms[j]
+    margins = _zmp_by_leg(record, opt)
+    for leg in (1, 2, 3):
+        row[f"zmp_min_margin_swing{leg}_m"] = margins.get(leg)
+    known = [m for m in margins.values() if m is not None]
+    row["zmp_min_margin_m"] = min(known) if known else None
+    row["verification_held"] = verification_held(opt)
+    row["verification_worst"] = worst_check(opt)
+    row["servo_pass"] = _get(opt, "servo", "all_pass")
+    row["servo_min_margin_Nm"] = _get(opt, "servo", "min_torque_margin_Nm")
+    row["baseline_servo_pass"] = _get(base, "servo", "all_pass")
+    row["starts"] = (_get(starts, "count") or 1) if opt else None
+    row["starts_reached_best"] = _get(starts, "reached_best")
+    row["best_start"] = _get(starts, "best") or ""
+    row["message"] = record.get("message", "")
+    return row
+
+
+def _zmp_by_leg(record: dict, entry: dict | None) -> dict[int, float | None]:
+    """Min ZMP margin per swing leg, from the per-phase entry and the point's phase → swing leg map."""
+    by_phase = _get(entry, "zmp_min_margin_m") or {}
+    legs = record.get("swing_leg_of_phase", {})
+    out: dict[int, float | None] = {}
+    for phase, margin in by_phase.items():
+        leg = legs.get(phase)
+        if leg is not None:
+            value = -math.inf if margin is None else margin  # null in JSON: the ZMP was undefined (degenerate)
+            out[leg] = value if leg not in out else min(out[leg], value)
+    return out
+
+
+def table_rows(records: list[dict]) -> list[dict[str, Any]]:
+    return [row_of(r) for r in sorted(records, key=lambda r: r["point"])]
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_cell(v) for v in value) + "]"
+    return str(value)
+
+
+def csv_text(rows: list[dict[str, Any]]) -> str:
+    """The rows as CSV, columns in first-seen order (every row has the same keys)."""
+    columns: list[str] = []
+    for row in rows:
+        columns.extend(k for k in row if k not in columns)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([_cell(row.get(c)) for c in columns])
+    return buffer.getvalue()
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    write_text_atomic(path, csv_text(rows))
+
+
+def numeric(row: dict[str, Any], column: str) -> float:
+    """A column's value as a float (NaN when missing), for figures and fronts; "max:" prefixes are ignored."""
+    value = row.get(column.removeprefix("max:"))
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return float("nan")
+    return _nan(value)
