@@ -1,4 +1,4 @@
-"""Command line: `tripod-opt run EXPERIMENT.toml` (and `tripod-opt check`)."""
+"""Command line: `tripod-opt run EXPERIMENT.toml`, `tripod-opt sweep STUDY.toml` (and `tripod-opt check`)."""
 
 from __future__ import annotations
 
@@ -21,12 +21,19 @@ def get_argument_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     check = sub.add_parser("check", help="validate an experiment file without running it")
     check.add_argument("config", type=Path)
+    from tripod_opt.study.command import add_sweep_arguments  # the study layer sits above experiment, beside cli
+
+    add_sweep_arguments(sub.add_parser("sweep", help="run a design study on Dask and write results/<study>/"))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = get_argument_parser().parse_args(argv)
     try:
+        if args.command == "sweep":
+            from tripod_opt.study.command import sweep_main
+
+            return sweep_main(args)
         cfg = load_config(args.config)
         if args.command == "check":
             prepare(cfg)

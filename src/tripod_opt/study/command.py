@@ -1,0 +1,37 @@
+"""`tripod-opt sweep STUDY.toml`: load the study, run its unfinished points, write the outputs, exit status.
+
+Exit 0 when every point has finished (points that failed are results, recorded in the table), 130 when the
+sweep was interrupted (the finished points are kept: the same command resumes), 2 for a bad study file
+(raised as ConfigError to `cli.main`, which reports it in one line).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from tripod_opt.study.report import write_study_outputs
+from tripod_opt.study.runner import run_sweep
+from tripod_opt.study.spec import load_study
+
+EXIT_INTERRUPTED = 130  # the shell's status for a command ended by SIGINT
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("config", metavar="STUDY", type=Path, help="study TOML file (see studies/)")
+    parser.add_argument("--results-dir", type=Path, default=Path("results"), help="parent folder of the results")
+    parser.add_argument("--scheduler", default=None,
+                        help="Dask scheduler address (default: the study file's, else a local cluster)")
+    parser.add_argument("--workers", type=int, default=None, help="local cluster workers (1 or 2)")
+    parser.add_argument("--retry-failed", action="store_true", help="run unsolved and failed points again")
+
+
+def sweep_main(args: argparse.Namespace) -> int:
+    spec = load_study(args.config)
+    result = run_sweep(spec, args.results_dir, scheduler=args.scheduler, workers=args.workers,
+                       retry_failed=args.retry_failed)
+    written = write_study_outputs(result)
+    if written:
+        print(f"{spec.name}: {len(result.records)} of {len(result.points)} points in {result.folder}/ "
+              f"({len(result.ran)} run now, {len(result.failed)} without an optimum)")
+    return EXIT_INTERRUPTED if result.interrupted else 0
