@@ -7,6 +7,28 @@ def _fmt_list(values, scale=1e3) -> str:
     return " / ".join(f"{v * scale:.2f}" for v in values)
 
 
+def starts_sentence(starts: dict | None, start: str) -> str:
+    """Whether the optimum is the best of its starts (`ocp.starts`), with the spread and how many reached it."""
+    if starts is None:
+        return f"One start ({start}); `ocp.starts = K` would compare it with K − 1 others."
+    if starts["best"] is None:
+        return f"None of the {starts['count']} starts converged."
+    spread = starts["objective_spread"]
+    first = "is" if starts["first_start_is_best"] else "is not"
+    return (f"Best of {starts['count']} starts: {starts['best']}, objective {starts['best_objective']:.6g}; "
+            f"{starts['reached_best']} of {starts['count']} reached it (within {starts['reached_best_rel_tol']:g}), "
+            f"the solved starts span {spread['min']:.6g} … {spread['max']:.6g}; the first start's optimum {first} "
+            "the best.")
+
+
+def servo_sentence(name: str, servo: dict) -> str:
+    """Pass or fail of every joint against the servo spec, with the worst torque margin."""
+    failed = [j["joint"] for j in servo["joints"] if not j["passes"]]
+    verdict = "every joint passes" if not failed else "fails at " + ", ".join(failed)
+    return (f"Servo sizing of `{name}` against {servo['spec']['name']}: {verdict}; smallest torque margin "
+            f"{servo['min_torque_margin_Nm'] * 1e3:.1f} mN·m.")
+
+
 def report_markdown(summary: dict) -> str:
     gaits = summary["gaits"]
     names = list(gaits)
@@ -44,6 +66,10 @@ def report_markdown(summary: dict) -> str:
         if g.get("cost_terms"):
             lines += ["", f"Cost terms of `{name}` (start: {g['solver'].get('start', '?')}):", ""]
             lines += [f"- {k}: {v:.6g} (weight {g['weights'][k]:g})" for k, v in g["cost_terms"].items()]
+        if g.get("cost_terms"):
+            lines += ["", starts_sentence(g.get("starts"), g["solver"].get("start", "?"))]
+        if g.get("servo"):
+            lines += ["", servo_sentence(name, g["servo"])]
         if g.get("verification"):
             lines += ["", f"Fine-grid verification of `{name}` (worst violation per family):", ""]
             for k, v in g["verification"].items():
