@@ -63,6 +63,11 @@ class Progress:
                 self.states[index] = "running"
                 self._write(None)
 
+    def interrupted(self) -> None:
+        """The running points were cancelled: they wait again (for the next run)."""
+        with self._lock:
+            self.states = ["pending" if s == "running" else s for s in self.states]
+
     def finished(self, index: int, state: str, line: str) -> None:
         with self._lock:
             self.states[index] = state

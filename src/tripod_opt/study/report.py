@@ -42,8 +42,8 @@ def study_markdown(spec: StudySpec, rows: list[dict[str, Any]], fronts: list[Fro
              "energy (mJ) | min ZMP (mm) | verified | start | it | time (s) |",
              "|---:|" + "---|" * len(axes) + "---|---:|---:|---:|---:|---:|---|---|---:|---:|"]
     for r in rows:
-        start = r["start"] + (f" (point {r['warm_from_point']}, {r['warm_mode']})" if r["warm_mode"] not in
-                              ("", "none") else "")
+        warm = r["warm_mode"] not in ("", "none")
+        start = f"point {r['warm_from_point']} ({r['warm_mode']})" if warm else r["start"]
         lines.append(f"| {r['point']} | " + " | ".join(format_value(r[a]) for a in axes)
                      + f" | {r['status']} | {_fmt(r['tau_sq_integral_N2m2s'])} | {_fmt(r['tau_sq_ratio'], 1, '.3f')}"
                      f" | {_fmt(r['max_peak_abs_tau_Nm'], 1e3, '.2f')} | {_fmt(r['energy_J'], 1e3, '.3g')}"

@@ -45,8 +45,10 @@ def _open_client(scheduler: str, workers: int):
 
     if scheduler:
         return Client(scheduler), None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    # dashboard on any free port (another engineer's cluster may hold the default); preload: workers leave
+    # Ctrl-C to the client (point.dask_setup)
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR, preload=["tripod_opt.study.point"])
     return Client(cluster), cluster
 
 
@@ -135,7 +137,8 @@ def run_sweep(spec: StudySpec, results_root: Path, scheduler: str | None = None,
             progress.finished(i, records[i]["status"], _summary_line(points[i], records[i]))
     except KeyboardInterrupt:
         interrupted = True
-        progress.show(f"interrupted: {len(ran)} points finished in this run are stored; "
+        progress.interrupted()
+        progress.show(f"interrupted: {len(ran)} finished point(s) of this run are stored; "
                       "run the same command again to resume")
     finally:
         client.cancel(list(futures.values()), force=True)

@@ -34,6 +34,8 @@ METRICS = {
     "tau_sq_integral_N2m2s": Metric("optimum ∫Στ² dt", "N²m²s", 1.0),
     "baseline_tau_sq_integral_N2m2s": Metric("baseline ∫Στ² dt", "N²m²s", 1.0),
     "tau_sq_ratio": Metric("∫Στ² dt, optimum / baseline", "–", 1.0),
+    "tau_sq_mean_N2m2": Metric("optimum mean Στ² (∫Στ² dt / cycle)", "(mN·m)²", 1e6),
+    "baseline_tau_sq_mean_N2m2": Metric("baseline mean Στ² (∫Στ² dt / cycle)", "(mN·m)²", 1e6),
     "max_peak_abs_tau_Nm": Metric("optimum max peak |τ|", "mN·m", 1e3),
     "baseline_max_peak_abs_tau_Nm": Metric("baseline max peak |τ|", "mN·m", 1e3),
     "max_rms_tau_Nm": Metric("optimum max RMS τ", "mN·m", 1e3),
@@ -106,6 +108,8 @@ def row_of(record: dict) -> dict[str, Any]:
         tau_sq = _get(entry, "tau_sq_integral_N2m2s")
         peaks = _get(entry, "peak_abs_tau_Nm")
         row[f"{prefix}tau_sq_integral_N2m2s"] = tau_sq
+        # per second: cycles of different length compare by their mean (the servos' thermal load), not their sum
+        row[f"{prefix}tau_sq_mean_N2m2"] = tau_sq / record["cycle_s"] if tau_sq is not None else None
         row[f"{prefix}max_peak_abs_tau_Nm"] = max(peaks) if peaks else None
         row[f"{prefix}energy_J"] = _get(entry, "energy_J")
     b, o = row["baseline_tau_sq_integral_N2m2s"], row["tau_sq_integral_N2m2s"]
