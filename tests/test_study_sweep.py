@@ -11,8 +11,8 @@ import pytest
 from tripod_opt import cli
 from tripod_opt.study.neighbours import plan_parents
 from tripod_opt.study.report import write_study_outputs
-from tripod_opt.study.runner import run_sweep
-from tripod_opt.study.spec import expand, load_study
+from tripod_opt.study.runner import _renumbered, run_sweep
+from tripod_opt.study.spec import Point, expand, load_study
 
 STUDY = """
 [study]
@@ -105,3 +105,14 @@ def test_sweep_records_failures_resumes_and_writes(study_file, tmp_path):
 
     # the command line: nothing left to run, outputs rewritten, exit 0
     assert cli.main(["sweep", str(study_file), "--results-dir", str(results)]) == 0
+
+
+def test_a_stored_record_takes_the_study_s_current_numbering():
+    """Values added to an axis renumber the points: a stored record and its neighbour follow their hashes."""
+    stored = {"point": 3, "label": "old", "values": {"gait.stride_m": 0.04}, "status": "solved",
+              "warm_start": {"from_point": 2, "from_config_hash": "bbb", "mode": "primal-dual"}}
+    now = Point(4, (("gait.stride_m", 0.04),), {})
+    out = _renumbered(stored, now, {"aaa": 4, "bbb": 1})
+    assert out["point"] == 4 and out["warm_start"]["from_point"] == 1 and out["label"] == "stride_m=0.04"
+    gone = _renumbered(stored, now, {"aaa": 4})
+    assert gone["warm_start"]["from_point"] is None  # its neighbour is no longer in the study

@@ -116,11 +116,12 @@ def run_point(task: PointTask, parent: PointOutcome | WarmStart | None = None) -
         record.update(cycle_s=prep.gait.cycle_s, stride_m=cfg.gait.stride_m,
                       swing_leg_of_phase={str(p.index): p.swing_leg for p in prep.gait.phases})
         optimal, mode = solve_point(cfg, prep, warm, log)
-        record["warm_start"] = {"from_point": None if mode == "none" else warm.from_point, "mode": mode}
+        record["warm_start"] = {"from_point": None if mode == "none" else warm.from_point,
+                                "from_config_hash": None if mode == "none" else warm.from_key, "mode": mode}
         record["gaits"] = _gait_entries(cfg, prep, optimal)
         if optimal.solved:
             status = "solved"
-            own = warm_start_of(task.index, optimal.result, optimal.analysis.traj, prep.gait)
+            own = warm_start_of(task.index, task.key, optimal.result, optimal.analysis.traj, prep.gait)
         else:
             status = "unsolved"
             record["message"] = optimal.entry.get("diagnosis_text", "")

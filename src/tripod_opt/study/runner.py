@@ -11,12 +11,15 @@ interrupted sweep (Ctrl-C) loses only the points that were running, and the next
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
+
+import numpy as np
 
 from tripod_opt.study.neighbours import plan_parents, run_order
 from tripod_opt.study.point import PROGRESS_TOPIC, PointOutcome, PointTask, run_point
@@ -65,6 +68,16 @@ def _summary_line(point: Point, record: dict) -> str:
     return text
 
 
+def _renumbered(record: dict, point: Point, index_of_key: dict[str, int]) -> dict:
+    """A stored record under this study's numbering: the same config may have had another index when it ran
+    (values added to an axis), and so may the neighbour it started from (found by its config hash)."""
+    out = {**record, "point": point.index, "label": point.label, "values": dict(point.values)}
+    warm = record.get("warm_start")
+    if warm and warm.get("from_point") is not None and "from_config_hash" in warm:
+        out["warm_start"] = {**warm, "from_point": index_of_key.get(warm.get("from_config_hash"))}
+    return out
+
+
 def _worker_lost(point: Point, key: str, exc: BaseException) -> dict:
     """The record of a point whose task died with its worker: shown in this run's table, not stored."""
     return {"point": point.index, "config_hash": key, "label": point.label, "values": dict(point.values),
@@ -85,10 +98,11 @@ def run_sweep(spec: StudySpec, results_root: Path, scheduler: str | None = None,
     keys = {p.index: config_hash(p.table) for p in points}
     records: dict[int, dict] = {}
     progress = Progress(len(points), stream, live)
+    index_of_key = {key: i for i, key in keys.items()}
     for p in points:
         record = store.load(keys[p.index])
         if record is not None and not (retry_failed and record["status"] != "solved"):
-            records[p.index] = record
+            records[p.index] = _renumbered(record, p, index_of_key)
             progress.cached(p.index, record["status"] in FAILED)
     parents = plan_parents(points, spec.axes) if spec.warm_start else {p.index: None for p in points}
     todo = [i for i in run_order(parents) if i not in records]
@@ -116,6 +130,8 @@ def run_sweep(spec: StudySpec, results_root: Path, scheduler: str | None = None,
                 neighbour = futures[parent]
             else:
                 neighbour = store.load_warm(keys[parent])
+                if neighbour is not None and not neighbour.from_key:  # stored before warm starts knew their hash
+                    neighbour = dataclasses.replace(neighbour, key=np.asarray(keys[parent]))
             task = PointTask(i, keys[i], p.label, dict(p.values), p.table, spec.source)
             futures[i] = client.submit(run_point, task, neighbour, key=f"point-{i:03d}-{keys[i]}-{run_id}",
                                        pure=False)

@@ -10,7 +10,7 @@ time inside a phase is stretched, so rates scale by the duration ratio and accel
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -34,6 +34,7 @@ class WarmStart:
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
+    key: np.ndarray = field(default_factory=lambda: np.asarray(""))  # () str: its config hash
 
     @property
     def from_point(self) -> int:
@@ -42,16 +43,20 @@ class WarmStart:
     def arrays(self) -> dict[str, np.ndarray]:
         return {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
 
+    @property
+    def from_key(self) -> str:
+        return str(self.key)
+
     @classmethod
     def from_arrays(cls, arrays) -> WarmStart:
-        return cls(**{f.name: np.asarray(arrays[f.name]) for f in fields(cls)})
+        return cls(**{f.name: np.asarray(arrays[f.name]) for f in fields(cls) if f.name in arrays})
 
 
-def warm_start_of(point: int, result: OcpResult, traj: Trajectory, gait: Gait) -> WarmStart:
+def warm_start_of(point: int, key: str, result: OcpResult, traj: Trajectory, gait: Gait) -> WarmStart:
     """The solved point's warm start: its result's x and multipliers, and its sampled motion."""
     return WarmStart(np.asarray(point), result.x, result.lam_x, result.lam_g,
                      np.array([p.duration_s for p in gait.phases]), np.array([p.swing_leg for p in gait.phases]),
-                     traj.t, traj.q, traj.v, traj.a)
+                     traj.t, traj.q, traj.v, traj.a, np.asarray(key))
 
 
 def same_schedule(warm: WarmStart, gait: Gait) -> bool:
