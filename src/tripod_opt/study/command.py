@@ -2,19 +2,22 @@
 
 Exit 0 when every point has finished (points that failed are results, recorded in the table), 130 when the
 sweep was interrupted (the finished points are kept: the same command resumes), 2 for a bad study file
-(raised as ConfigError to `cli.main`, which reports it in one line).
+(raised as ConfigError to `cli.main`, which reports it in one line), 3 when the scheduler does not answer.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from tripod_opt.config import ConfigError
 from tripod_opt.study.report import write_study_outputs
 from tripod_opt.study.runner import run_sweep
-from tripod_opt.study.spec import load_study
+from tripod_opt.study.spec import MAX_LOCAL_WORKERS, load_study
 
 EXIT_INTERRUPTED = 130  # the shell's status for a command ended by SIGINT
+EXIT_NO_CLUSTER = 3  # the scheduler given did not answer: nothing ran
 
 
 def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,8 +31,14 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
 
 def sweep_main(args: argparse.Namespace) -> int:
     spec = load_study(args.config)
-    result = run_sweep(spec, args.results_dir, scheduler=args.scheduler, workers=args.workers,
-                       retry_failed=args.retry_failed)
+    if args.workers is not None and not 1 <= args.workers <= MAX_LOCAL_WORKERS:
+        raise ConfigError("--workers", f"must be 1 … {MAX_LOCAL_WORKERS} (the machine is shared), got {args.workers}")
+    try:
+        result = run_sweep(spec, args.results_dir, scheduler=args.scheduler, workers=args.workers,
+                           retry_failed=args.retry_failed)
+    except OSError as exc:  # a scheduler address that does not answer
+        print(f"tripod-opt: {args.config}: cannot reach the Dask scheduler: {exc}", file=sys.stderr)
+        return EXIT_NO_CLUSTER
     written = write_study_outputs(result)
     if written:
         print(f"{spec.name}: {len(result.records)} of {len(result.points)} points in {result.folder}/ "
