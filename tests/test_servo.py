@@ -54,6 +54,10 @@ def test_joint_margins_and_verdicts_by_hand():
     assert not sizing[4].passes and sizing[4].rms_margin_Nm == pytest.approx(0.11 - 0.17 / np.sqrt(2), rel=1e-3)
     assert sizing[5].passes and sizing[5].peak_power_W == 0.0
     assert sizing[0].peak_power_W == pytest.approx(0.2)
+    assert sizing[0].required_stall_Nm == pytest.approx(0.05 / 0.6)  # the line through (4 rad/s, 0.05 N m)
+    assert sizing[1].required_stall_Nm == pytest.approx(0.2) and sizing[1].required_stall_Nm > 0.18
+    assert sizing[2].required_stall_Nm == pytest.approx(0.1)  # braking: the current limit only
+    assert sizing[5].required_stall_Nm == 0.0
 
 
 def test_zero_spec_means_the_urdf_limits():

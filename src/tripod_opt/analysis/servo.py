@@ -11,7 +11,9 @@ current, does: |τ| ≤ τ_s. Per sample,
 
 A joint passes when at every sample |τ| ≤ available, |ω| ≤ ω₀, and, when a rated continuous torque is given,
 its RMS torque over the cycle is at most that rating (the thermal limit). Its margins are the smallest
-available − |τ| over the cycle [N m] (negative: by how much it fails), ω₀ − peak |ω| and rating − RMS.
+available − |τ| over the cycle [N m] (negative: by how much it fails), ω₀ − peak |ω| and rating − RMS; the
+required stall torque is the smallest τ_s, at the same ω₀, whose line would hold every sample (a servo to
+shop for: max over samples of |τ| / (1 − |ω|/ω₀) when motoring, |τ| when braking).
 
 The spec comes from `[servo]` (config.ServoConfig); a zero stall torque or no-load speed is the URDF's
 effort or velocity limit of that joint, which for the package's robot are an SG90-class micro servo's
@@ -49,6 +51,18 @@ def servo_spec(cfg: ServoConfig, robot: Robot) -> ServoSpec:
                      cfg.rated_torque_Nm if cfg.rated_torque_Nm > 0 else None)
 
 
+def required_stall_Nm(no_load_rad_s: float, omega: np.ndarray, tau: np.ndarray) -> float:
+    """The smallest stall torque (same no-load speed) whose envelope holds every (ω, τ) sample; inf when a
+    motoring sample is at or beyond the no-load speed (no stall torque is enough)."""
+    omega, tau = np.abs(np.asarray(omega, float)), np.asarray(tau, float)
+    motoring = tau * np.asarray(omega, float) > 0
+    slope = np.where(omega < no_load_rad_s, 1.0 - omega / no_load_rad_s, 0.0)
+    with np.errstate(divide="ignore"):
+        need = np.where(motoring, np.where(slope > 0, np.abs(tau) / np.where(slope > 0, slope, 1.0), np.inf),
+                        np.abs(tau))
+    return float(need.max(initial=0.0))
+
+
 def available_torque_Nm(stall_Nm: float, no_load_rad_s: float, omega: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """Torque magnitude the servo can give at each (ω, τ) sample: the line when motoring, stall when braking."""
     omega, tau = np.asarray(omega, float), np.asarray(tau, float)
@@ -71,6 +85,7 @@ class JointSizing:
     speed_margin_rad_s: float  # ω₀ − peak |ω|
     rms_margin_Nm: float | None  # rating − RMS; None when no rating is given
     passes: bool
+    required_stall_Nm: float  # the smallest stall torque (at the spec's no-load speed) that would pass the line
 
 
 def size_joints(spec: ServoSpec, analysis: GaitAnalysis) -> tuple[JointSizing, ...]:
@@ -91,7 +106,8 @@ def size_joints(spec: ServoSpec, analysis: GaitAnalysis) -> tuple[JointSizing, .
         passes = slack[k] >= 0 and speed_margin >= 0 and (rms_margin is None or rms_margin >= 0)
         out.append(JointSizing(label, float(np.abs(tau[:, j]).max()), rms, peak_speed,
                                float(np.abs(tau[:, j] * omega[:, j]).max()), float(slack[k]), float(t[k]),
-                               speed_margin, rms_margin, bool(passes)))
+                               speed_margin, rms_margin, bool(passes),
+                               required_stall_Nm(spec.no_load_speed_rad_s[j], omega[:, j], tau[:, j])))
     return tuple(out)
 
 
@@ -104,4 +120,5 @@ def servo_summary(spec: ServoSpec, sizing: tuple[JointSizing, ...]) -> dict:
         "joints": [asdict(s) for s in sizing],
         "all_pass": all(s.passes for s in sizing),
         "min_torque_margin_Nm": min(s.torque_margin_Nm for s in sizing),
+        "required_stall_Nm": max(s.required_stall_Nm for s in sizing),
     }

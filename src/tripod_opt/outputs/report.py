@@ -26,7 +26,8 @@ def servo_sentence(name: str, servo: dict) -> str:
     failed = [j["joint"] for j in servo["joints"] if not j["passes"]]
     verdict = "every joint passes" if not failed else "fails at " + ", ".join(failed)
     return (f"Servo sizing of `{name}` against {servo['spec']['name']}: {verdict}; smallest torque margin "
-            f"{servo['min_torque_margin_Nm'] * 1e3:.1f} mN·m.")
+            f"{servo['min_torque_margin_Nm'] * 1e3:.1f} mN·m; a stall torque of "
+            f"{servo['required_stall_Nm'] * 1e3:.1f} mN·m (same no-load speed) would do.")
 
 
 def report_markdown(summary: dict) -> str:

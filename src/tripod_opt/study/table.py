@@ -42,6 +42,7 @@ METRICS = {
     "energy_J": Metric("optimum energy ∫Σ|τq̇| dt", "mJ", 1e3),
     "zmp_min_margin_m": Metric("optimum min ZMP margin", "mm", 1e3),
     "servo_min_margin_Nm": Metric("optimum servo torque margin (worst joint)", "mN·m", 1e3),
+    "servo_required_stall_Nm": Metric("optimum: stall torque needed (worst joint)", "mN·m", 1e3),
     "cycle_s": Metric("cycle time", "s", 1.0),
     "stride_m": Metric("stride", "mm", 1e3),
     "climb_speed_m_s": Metric("climbing speed", "mm/s", 1e3),
@@ -129,6 +130,7 @@ def row_of(record: dict) -> dict[str, Any]:
     row["verification_worst"] = worst_check(opt)
     row["servo_pass"] = _get(opt, "servo", "all_pass")
     row["servo_min_margin_Nm"] = _get(opt, "servo", "min_torque_margin_Nm")
+    row["servo_required_stall_Nm"] = _get(opt, "servo", "required_stall_Nm")
     row["baseline_servo_pass"] = _get(base, "servo", "all_pass")
     row["starts"] = (_get(starts, "count") or 1) if opt else None
     row["starts_reached_best"] = _get(starts, "reached_best")
