@@ -100,3 +100,14 @@ def test_base_file_is_relative_to_the_study_file(tmp_path):
     assert spec.name == "mine"
     cfg = point_config(expand(spec)[0].table, spec.source)
     assert (cfg.gait.stride_m, cfg.ocp.nodes_per_phase, cfg.ocp.scheme) == (0.025, 5, "linear_acceleration")
+
+
+def test_sweep_of_a_bad_study_file_exits_2_with_one_line(tmp_path, capsys):
+    from tripod_opt import cli
+
+    path = tmp_path / "bad.toml"
+    path.write_text('[study]\nname = "bad"\n[axes]\n"gait.strides_m" = [0.02]\n')
+    assert cli.main(["sweep", str(path), "--results-dir", str(tmp_path / "results")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "axes.gait.strides_m" in err[0]
+    assert not (tmp_path / "results").exists()
