@@ -44,6 +44,12 @@ def _positions(axis: Axis, rows: list[dict[str, Any]]) -> tuple[np.ndarray, list
     return np.array([labels.index(format_value(r[axis.field])) for r in rows], dtype=float), labels
 
 
+def _logarithmic(axis: Axis) -> bool:
+    """Positive values spanning two decades or more (a weight 1e-5 … 1e-7) read better on a log axis."""
+    values = [float(v) for v in axis.values]
+    return min(values) > 0 and max(values) / min(values) >= 100
+
+
 def _axis_scale(axis: Axis) -> float:
     metric = METRICS.get(axis.short)
     return metric.scale if metric is not None else 1.0
@@ -80,6 +86,8 @@ def metrics_vs_axis(path: Path, spec: StudySpec, rows: list[dict[str, Any]], axi
         ax.grid(alpha=0.3)
         if ticks is not None:
             ax.set_xticks(range(len(ticks)), ticks, rotation=30, fontsize=8)
+        elif _logarithmic(axis):
+            ax.set_xscale("log")
     for ax in axes[len(metrics):]:
         ax.set_visible(False)
     if len(groups) > 1:
