@@ -40,7 +40,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from tripod_opt.config import Config, ConfigError, load_config, replace_section
+from tripod_opt.config import Config, ConfigError, load_config, replace_section, validate
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
@@ -182,8 +182,9 @@ def warm_resolve(cfg: Config, lifted: Built, previous: OcpResult, repeats: int) 
 
 def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float) -> None:
     print("\n3. Stage-wise route for fatrop (ocp.route = \"fatrop\"), beside IPOPT")
+    fat_cfg = with_options(cfg, route="fatrop")
     try:
-        fat_cfg = with_options(cfg, route="fatrop")
+        validate(fat_cfg)
     except ConfigError as error:
         print(f"   not available: {error}")
         return
@@ -201,7 +202,7 @@ def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float)
 
 
 def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
-    print(f"\n4. Grid size: N nodes per phase, lifted route, from cold, one solve each")
+    print("\n4. Grid size: N nodes per phase, lifted route, from cold, one solve each")
     print(f"{'N':<6}{'points':>7}{'vars':>7}{'rows':>7}" + HEADER[34:])
     rows = []
     for n in sizes:
@@ -213,7 +214,8 @@ def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
               + line("", built.total_s, res.wall_s, res.cpu_s, res.result)[34:], flush=True)
     (n0, first), (n1, last) = rows[0], rows[-1]
     growth = math.log(last.wall_s / first.wall_s) / math.log(n1 / n0)
-    per_it = math.log((last.wall_s / last.result.iterations) / (first.wall_s / first.result.iterations)) / math.log(n1 / n0)
+    per_iteration = [r.wall_s / max(r.result.iterations, 1) for r in (first, last)]
+    per_it = math.log(per_iteration[1] / per_iteration[0]) / math.log(n1 / n0)
     print(f"   solve time ∝ N^{growth:.2f}, time per iteration ∝ N^{per_it:.2f} from N = {n0} to {n1}: "
           f"{'no faster than linear' if growth <= 1.0 + 0.05 else 'FASTER than linear'}")
 

@@ -28,6 +28,7 @@ from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import sample_times
+from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
 from tripod_opt.ocp.warmstart import Motion
@@ -135,7 +136,12 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     if ipopt_log is not None:
         cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(
             cfg.ocp, ipopt={"output_file": str(ipopt_log), "file_print_level": 5, **cfg.ocp.ipopt}))
-    ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start)
+    if start is None:  # the baseline start: a problem of the same shape built earlier in this process serves
+        ocp, reused = problem_for(prep.robot, prep.gait, cfg)
+        if reused:
+            log("the NLP of this shape is already built in this process: reusing it and its solvers")
+    else:
+        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start)
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; solving with IPOPT "
         f"(warm start: {ocp.guess.source})")
     result, starts = best_of_k(ocp, ocp.solve(warm=warm), cfg, log)
