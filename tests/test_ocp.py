@@ -170,3 +170,55 @@ def test_peak_torque_epigraph_bounds_every_point_and_is_tight():
     assert np.abs(tau).max() == pytest.approx(peak, rel=1e-5)  # tight at the optimum
     baseline_peak = np.abs(ocp.values(ocp.x0, ocp.points.tau)[0]).max()
     assert peak < baseline_peak
+
+
+# --- solving again: warm starts, progress, stop requests, the solver built once ---------------------------
+
+
+def test_a_warm_start_after_a_margin_change_follows_the_optimum_in_fewer_iterations(solved):
+    ocp, result = solved
+    moved = ocp.with_config(build(nodes=NODES, trunk="free", margin=MARGIN_M + 0.001, phases=transfer_schedule()).cfg)
+    warm = moved.solve(warm=result)
+    cold = moved.solve()
+    assert warm.success and cold.success
+    assert warm.iterations < cold.iterations
+    assert warm.start == "previous solution"
+    assert max(warm.worst_violation.values()) <= 1e-7  # the rows at the new margin hold
+    # the margin is a parameter: the rows moved, and the warm solve follows the optimum it started from (a cold
+    # solve may land in another local optimum: measured 1.690e-3 against the warm 1.772e-3 here)
+    moved_by = warm.cost_terms["tau_sq"] / result.cost_terms["tau_sq"] - 1.0
+    assert 1e-6 < moved_by < 0.05
+
+
+def test_a_warm_start_of_another_shape_is_refused(solved):
+    ocp, result = solved
+    other = build(nodes=NODES - 1, trunk="free", margin=MARGIN_M, phases=transfer_schedule())
+    with pytest.raises(ValueError, match="another NLP shape"):
+        other.solve(warm=result)
+
+
+def test_progress_sees_every_iteration_and_the_violation_falls_to_the_tolerance(solved):
+    ocp, result = solved
+    seen = []
+    again = ocp.solve(progress=seen.append)
+    assert [it.number for it in seen] == list(range(again.iterations + 1))
+    assert again.iterations == result.iterations  # the hook does not change the solve
+    assert seen[0].violation > 1e-4 and seen[-1].violation <= 1e-7
+    assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(seen, seen[1:]))
+    assert np.isclose(seen[-1].objective, again.objective, rtol=1e-12)
+
+
+def test_a_stop_request_ends_the_solve_with_its_status(solved):
+    ocp, _ = solved
+    seen = []
+    stopped = ocp.solve(progress=seen.append, should_stop=lambda: len(seen) >= 3)
+    assert stopped.stopped and not stopped.success
+    assert stopped.status == "User_Requested_Stop"
+    assert len(seen) == 3
+
+
+def test_the_solver_is_built_once_per_option_set(solved):
+    ocp, _ = solved
+    copy = ocp.with_config(ocp.cfg)
+    assert copy.build_solver() == 0.0  # the session fixture has solved with these options
+    assert copy._solvers is ocp._solvers

@@ -14,6 +14,7 @@ import dataclasses
 import functools
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import sample_times
 from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.multistart import solve_best_of
-from tripod_opt.ocp.problem import GaitOcp, OcpResult
+from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.report import report_markdown
 from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
@@ -124,6 +125,15 @@ def best_of_k(ocp: GaitOcp, first: OcpResult, cfg: Config, log: Log) -> tuple[Oc
     return best.best, summary
 
 
+def iteration_lines(log: Log, every: int = 5) -> Callable[[Iteration], None]:
+    """A solve's progress hook: one log line every `every` IPOPT iterations."""
+    def report(it: Iteration) -> None:
+        if it.number % every == 0:
+            log(f"IPOPT iteration {it.number:3d}: objective {it.objective:.6g} (1 = baseline), largest row "
+                f"violation {it.violation:.1e}, {it.elapsed_s:.2f} s")
+    return report
+
+
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
                 start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
     """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
@@ -137,14 +147,15 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(
             cfg.ocp, ipopt={"output_file": str(ipopt_log), "file_print_level": 5, **cfg.ocp.ipopt}))
     if start is None:  # the baseline start: a problem of the same shape built earlier in this process serves
-        ocp, reused = problem_for(prep.robot, prep.gait, cfg)
+        ocp, reused = problem_for(prep.robot, prep.gait, cfg, progress=log)
         if reused:
             log("the NLP of this shape is already built in this process: reusing it and its solvers")
     else:
-        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start)
-    log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; solving with IPOPT "
-        f"(warm start: {ocp.guess.source})")
-    result, starts = best_of_k(ocp, ocp.solve(warm=warm), cfg, log)
+        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log)
+    build_s = ocp.build_solver(warm=warm is not None, hooked=True)
+    log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; IPOPT's solver "
+        f"{'built' if build_s else 'reused'} ({build_s:.2f} s); solving (initial guess: {ocp.guess.source})")
+    result, starts = best_of_k(ocp, ocp.solve(warm=warm, progress=iteration_lines(log)), cfg, log)
     log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,

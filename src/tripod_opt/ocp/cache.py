@@ -9,6 +9,7 @@ and hands the next ones `GaitOcp.with_config` copies of it, which share the NLP 
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 
 from tripod_opt.config import Config
 from tripod_opt.model.robot import Robot
@@ -25,14 +26,16 @@ def _key(robot: Robot, gait: Gait, cfg: Config) -> tuple:
     return GaitOcp.shape_key(cfg), repr(gait), str(robot.urdf_path), robot.model.nq, repr(robot.model.armature)
 
 
-def problem_for(robot: Robot, gait: Gait, cfg: Config) -> tuple[GaitOcp, bool]:
-    """The problem of `cfg` starting from the baseline, and whether it reused a built one."""
+def problem_for(robot: Robot, gait: Gait, cfg: Config,
+                progress: Callable[[str], None] | None = None) -> tuple[GaitOcp, bool]:
+    """The problem of `cfg` starting from the baseline, and whether it reused a built one (`progress`: the
+    build's stages, `GaitOcp`)."""
     key = _key(robot, gait, cfg)
     built = _BUILT.get(key)
     if built is not None:
         _BUILT.move_to_end(key)
         return built.with_config(cfg), True
-    ocp = GaitOcp(robot, gait, cfg)
+    ocp = GaitOcp(robot, gait, cfg, progress=progress)
     _BUILT[key] = ocp
     while len(_BUILT) > KEEP:
         _BUILT.popitem(last=False)

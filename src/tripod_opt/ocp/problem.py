@@ -170,10 +170,13 @@ class OcpResult:
 
 @dataclass(frozen=True)
 class Iteration:
-    """What the iteration callback sees: IPOPT's iteration number and the current objective (scaled)."""
+    """What the iteration callback sees: IPOPT's iteration number, the current objective (scaled: 1 at the
+    baseline) and the largest violation of a row's bounds (scaled rows, as IPOPT sees them)."""
 
     number: int
     objective: float
+    violation: float = float("nan")
+    elapsed_s: float = float("nan")  # since the solve started
 
 
 class _IterationHook(ca.Callback):
@@ -183,6 +186,8 @@ class _IterationHook(ca.Callback):
         ca.Callback.__init__(self)
         self.sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "p": n_p, "lam_p": n_p, "f": 1}
         self.progress, self.should_stop, self.count = progress, should_stop, 0
+        self.bounds: tuple[np.ndarray, np.ndarray] | None = None  # (lbg, ubg) of the solve, set by solve()
+        self.started = time.perf_counter()
         self.construct("iteration_hook", {})
 
     def get_n_in(self) -> int:
@@ -203,7 +208,12 @@ class _IterationHook(ca.Callback):
     def eval(self, arg):
         self.count += 1
         if self.progress is not None:
-            self.progress(Iteration(self.count - 1, float(arg[1])))
+            violation = float("nan")
+            if self.bounds is not None and self.sizes["g"]:
+                g = np.asarray(arg[2]).ravel()
+                violation = float(np.max(np.maximum(self.bounds[0] - g, g - self.bounds[1]), initial=0.0))
+            self.progress(Iteration(self.count - 1, float(arg[1]), max(violation, 0.0),
+                                    time.perf_counter() - self.started))
         return [1 if self.should_stop is not None and self.should_stop() else 0]
 
 
@@ -221,7 +231,8 @@ class GaitOcp:
     def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
                  relaxation: Relaxation | None = None,
                  catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
-                 start: tuple[str, Motion] | None = None):
+                 start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None):
+        started = time.perf_counter()
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
         self.lifted = cfg.ocp.route == "lifted"
@@ -240,7 +251,13 @@ class GaitOcp:
         self.points = self._add_points(variables)
         self.blocks = self._add_constraints(variables, rows)
         objective = self._add_objective(variables, rows)
+        if progress is not None:
+            progress(f"OCP: initial guess ({self.guess.source}), {len(self.blocks)} row blocks of "
+                     f"{len(self.enabled)} families and the objective built ({time.perf_counter() - started:.2f} s)")
+        started = time.perf_counter()
         self._finish(variables, rows, objective)
+        if progress is not None and self.lifted:
+            progress(f"OCP: derivative plans of the lifted route ready ({time.perf_counter() - started:.2f} s)")
 
     def _parametrised(self, family: ConstraintFamily) -> ConstraintFamily:
         """The family with its PARAMETERS fields replaced by NLP parameters holding their values."""
@@ -564,6 +581,7 @@ class GaitOcp:
         solver, hook, _ = self._solver(options, hooked=progress is not None or should_stop is not None)
         if hook is not None:
             hook.progress, hook.should_stop, hook.count = progress, should_stop, 0
+            hook.bounds, hook.started = (self.lbg, self.ubg), time.perf_counter()
         self.bridge.stats.reset()
         start = time.perf_counter()
         sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)

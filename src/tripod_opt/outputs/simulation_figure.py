@@ -16,7 +16,6 @@ from tripod_opt.model.robot import joint_rows
 from tripod_opt.motion.trajectory import Trajectory
 from tripod_opt.outputs.drawing import new_figure, save_figure
 
-
 MAX_SAMPLES = 1500  # per curve: about the panel's width in pixels, so thinning changes nothing one can see
 
 
