@@ -36,6 +36,8 @@ import casadi as ca
 import numpy as np
 from scipy import sparse
 
+from tripod_opt.ocp import codegen
+
 N_Z = 21  # point vector: pose, pose rate, pose acceleration (3 each); swing q, v, a (2 each); forces (6)
 N_U = 33  # (q, v, a, f) per point
 N_T = 9  # τ_full per point
@@ -49,7 +51,8 @@ class Lift:
     zexpr: ca.SX  # (21, M) in x
     u: ca.SX  # (33, M) free
     tau: ca.SX  # (9, M) free
-    phases: tuple[tuple[int, int, ca.Function], ...]  # (first point, points, z ↦ u of one point)
+    # (first point, points, (z, feet) ↦ u of one point, the phase's footholds (6,)): `problem._point_assembly`
+    phases: tuple[tuple[int, int, ca.Function, np.ndarray], ...]
 
 
 def _csc(sp: ca.Sparsity) -> tuple[np.ndarray, np.ndarray]:
@@ -166,7 +169,7 @@ class LiftedNlp:
         phi = lam_f * f + ca.dot(lam_g, g)
         ut = ca.vertcat(uv, tv)
         grad_x = ca.gradient(phi, x)
-        if ca.jacobian(grad_x, ca.vertcat(x, ut)).nnz():
+        if ca.depends_on(grad_x, ca.vertcat(x, ut)):
             raise ValueError("lifted: the Lagrangian must be affine in x apart from the point vectors")
         h_ut, grad_ut = ca.hessian(phi, ut)
         self._hess_fn = _Fast(ca.Function("lifted_hess", [*args, lam_f, lam_g], [h_ut, grad_ut]))
@@ -201,38 +204,52 @@ class LiftedNlp:
         self._bt_csr = self._b_csr.T.tocsr()
 
     def _assembly(self, phases) -> None:
-        """Per phase: z ↦ u, its Jacobian and the curvature Σ c_i ∇²A_i, each a one-point function mapped."""
-        z1, c1 = ca.SX.sym("z", N_Z), ca.SX.sym("c", N_U)
+        """Per phase: z ↦ u, its Jacobian A_z and the curvature Σ c_i ∇²A_i, one-point functions of (z, feet)
+        shared by the phases that swing the same leg, compiled (`codegen`) and mapped over the phase's points."""
+        z1, c1, f1 = ca.SX.sym("z", N_Z), ca.SX.sym("c", N_U), ca.SX.sym("feet", 6)
+        kinds: dict[str, list[ca.Function]] = {}
+        patterns: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for _, _, point_fn, _ in phases:
+            name = point_fn.name()
+            if name in kinds:
+                continue
+            u1 = point_fn(z1, f1)
+            a1, curv1 = ca.jacobian(u1, z1), ca.hessian(ca.dot(c1, u1), z1)[0]
+            kinds[name] = [ca.Function(name, [z1, f1], [u1]),
+                           ca.Function(f"{name}_a_z", [z1, f1], [ca.densify(a1)]),
+                           ca.Function(f"{name}_curv", [z1, c1, f1], [ca.densify(curv1)])]
+            patterns[name] = (_dense_pattern(a1.sparsity()), _dense_pattern(curv1.sparsity()))
+        flat = codegen.compiled([fn for fns in kinds.values() for fn in fns])
+        kinds = {name: flat[3 * k:3 * k + 3] for k, name in enumerate(kinds)}
         self._phases = []
         a_pattern = np.zeros((self.n_points, N_U, N_Z), dtype=bool)
         curv_pattern = np.zeros((self.n_points, N_Z, N_Z), dtype=bool)
-        for start, count, point_fn in phases:
-            u1 = point_fn(z1)
-            a1, curv1 = ca.jacobian(u1, z1), ca.hessian(ca.dot(c1, u1), z1)[0]
-            fns = (_Fast(point_fn.map(count)), _Fast(ca.Function("a_z", [z1], [ca.densify(a1)]).map(count)),
-                   _Fast(ca.Function("curv", [z1, c1], [ca.densify(curv1)]).map(count)))
-            self._phases.append((slice(start, start + count), *fns))
-            a_pattern[start:start + count] = _dense_pattern(a1.sparsity())
-            curv_pattern[start:start + count] = _dense_pattern(curv1.sparsity())
+        for start, count, point_fn, feet in phases:
+            u_fn, a_fn, c_fn = kinds[point_fn.name()]
+            maps = (_Fast(u_fn.map(f"{u_fn.name()}_{count}", "serial", count, [1], [])),
+                    _Fast(a_fn.map(f"{a_fn.name()}_{count}", "serial", count, [1], [])),
+                    _Fast(c_fn.map(f"{c_fn.name()}_{count}", "serial", count, [2], [])))
+            self._phases.append((slice(start, start + count), np.asarray(feet, dtype=float), *maps))
+            a_pattern[start:start + count], curv_pattern[start:start + count] = patterns[point_fn.name()]
         self._a_pattern, self._curv_pattern = a_pattern, curv_pattern
 
     # a (n, count) matrix's column-major non-zeros are the row-major entries of its (count, n) transpose
     def _u_of(self, z: np.ndarray) -> np.ndarray:
         u = np.empty((self.n_points, N_U))
-        for cols, u_fn, _, _ in self._phases:
-            u[cols] = u_fn(z[cols])[0].reshape(-1, N_U)
+        for cols, feet, u_fn, _, _ in self._phases:
+            u[cols] = u_fn(z[cols], feet)[0].reshape(-1, N_U)
         return u
 
     def _a_of(self, z: np.ndarray) -> np.ndarray:
         out = np.empty((self.n_points, N_U, N_Z))
-        for cols, _, a_fn, _ in self._phases:
-            out[cols] = a_fn(z[cols])[0].reshape(-1, N_Z, N_U).transpose(0, 2, 1)
+        for cols, feet, _, a_fn, _ in self._phases:
+            out[cols] = a_fn(z[cols], feet)[0].reshape(-1, N_Z, N_U).transpose(0, 2, 1)
         return out
 
     def _curv_of(self, z: np.ndarray, c: np.ndarray) -> np.ndarray:
         out = np.empty((self.n_points, N_Z, N_Z))
-        for cols, _, _, c_fn in self._phases:
-            out[cols] = c_fn(z[cols], c[cols])[0].reshape(-1, N_Z, N_Z).transpose(0, 2, 1)
+        for cols, feet, _, _, c_fn in self._phases:
+            out[cols] = c_fn(z[cols], c[cols], feet)[0].reshape(-1, N_Z, N_Z).transpose(0, 2, 1)
         return out
 
     # --- fixed patterns and products -------------------------------------------------------------

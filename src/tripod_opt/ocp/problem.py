@@ -359,10 +359,16 @@ class GaitOcp:
         return ca.vertcat(*[zero if phase.swing_leg == i + 1 else forces[2 * i : 2 * i + 2, :] for i in range(3)])
 
     def _point_assembly(self, phase: Phase) -> ca.Function:
-        """z (21: trunk pose, rate, acceleration; swing q, v, a; forces) → u (33: q, v, a, f) at one point."""
-        z = ca.SX.sym("z", N_Z)
-        q, v, a = self._assemble_function(phase)(z[0:3], z[3:6], z[6:9], z[9:11], z[11:13], z[13:15])
-        return ca.Function(f"u_phase{phase.index}", [z], [ca.vertcat(q, v, a, self._stance_forces(phase, z[15:21]))])
+        """(z, feet) ↦ u at one point: z (21: trunk pose, rate, acceleration; swing q, v, a; forces), feet (6: the
+        three footholds' x, y; the swing foot's unused) → u (33: q, v, a, f). The footholds are an input, so one
+        function serves every phase that swings the same leg, in every config of the same robot and posture."""
+        z, feet = ca.SX.sym("z", N_Z), ca.SX.sym("feet", 6)
+        trunk = tuple(ca.vertsplit(z[k:k + 3]) for k in (0, 3, 6))
+        swing = tuple(ca.vertsplit(z[k:k + 2]) for k in (9, 11, 13)) if phase.is_swing else None
+        q, v, a = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch, trunk, swing,
+                                 footholds_m=[(feet[2 * i], feet[2 * i + 1]) for i in range(3)])
+        u = ca.vertcat(*q, *v, *a, self._stance_forces(phase, z[15:21]))
+        return ca.Function(f"u_swing{phase.swing_leg}", [z, feet], [u])
 
     def _assemble(self, parts: list[list]) -> tuple:
         """(q, v, a, forces), each (·, M), from the free parts of every phase (stance legs by IK)."""
@@ -393,7 +399,8 @@ class GaitOcp:
             self.force_variables = zexpr[15:21, :]
             self.lift = Lift(zexpr=zexpr, u=u_sym, tau=tau_full,
                              phases=tuple((int(self.grid.cols(ph.index)[0]), int(self.grid.cols(ph.index).size),
-                                           self._point_assembly(ph)) for ph in self.gait.phases))
+                                           self._point_assembly(ph), np.ravel(ph.footholds_start_m))
+                                          for ph in self.gait.phases))
         else:
             q, v, a, forces = self._assemble(parts)
             self.force_variables = forces
