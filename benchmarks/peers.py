@@ -85,6 +85,7 @@ class OursResult:
     iterations: int
     solve_time_s: float
     cost_terms: dict  # our objective's terms at the optimum (SI), e.g. {"tau_sq": ..., "acc_reg": ...}
+    objective: float  # Σ weight · term (SI, not normalised)
     motion: object  # t → Trajectory, as the collocation scheme defines the motion
     checks: dict  # tripod_opt.verify.verify_solution on its 10× grid: family → (violation, worst excess)
 
@@ -102,7 +103,9 @@ def solve_ours(problem: Problem, refine: int) -> OursResult:
     with _quiet_stdout():
         result = ocp.solve()
     checks = {name: (c.violation, c.worst_excess) for name, c in _verify_solution(ocp, result.x, refine).items()}
-    return OursResult(result.status, result.iterations, result.solve_time_s, dict(result.cost_terms),
+    weights = cfg.ocp.weights
+    objective = sum(getattr(weights, name) * value for name, value in result.cost_terms.items())
+    return OursResult(result.status, result.iterations, result.solve_time_s, dict(result.cost_terms), objective,
                       lambda t: ocp.trajectory(result.x, np.asarray(t, float)), checks)
 
 
@@ -339,6 +342,7 @@ class CrocoddylGait:
     phase_first: list  # first node index of each phase
     x0: np.ndarray
     n_rows: int  # constraint rows per trajectory (for the report)
+    j_ref: float  # the cost is (∫Στ² + ε∫Σa²) / j_ref
 
 
 def _foot_name(leg: int) -> str:
@@ -484,7 +488,8 @@ def build_crocoddyl(problem: Problem, x0: np.ndarray, steps_per_interval: int | 
     terminal = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, 0.0)
     shooting = crocoddyl.ShootingProblem(x0, running, terminal)
     shooting.nthreads = 1  # Python residuals inside; one core, as IPOPT
-    return CrocoddylGait(shooting, running, np.array(node_t), np.array(node_phase), np.array(dts), first, x0, n_rows)
+    return CrocoddylGait(shooting, running, np.array(node_t), np.array(node_phase), np.array(dts), first, x0, n_rows,
+                         j_ref)
 
 
 def _reference_objective(problem: Problem) -> float:
@@ -506,6 +511,8 @@ class CrocoddylResult:
     gaps: float  # ‖gaps‖₁ (CSQP's measure)
     constraint_norm: float  # ‖constraint violation‖₁ (CSQP's measure)
     history: np.ndarray  # (iterations, 3): wall time (s) since the start, Σ dt ‖u‖², KKT, at each callback
+    objective: float  # its own ∫Στ² + ε∫Σa² (the cost, un-normalised)
+    model_eval_s: float  # one calc + calcDiff of the whole problem at the solution (each iteration does one)
     xs: np.ndarray | None
     us: np.ndarray | None
     grid: CrocoddylGait
@@ -541,6 +548,11 @@ def _csqp(cg: CrocoddylGait, xs0: list, us0: list, max_iter: int) -> dict:
     recorder.start = tic = time.perf_counter()
     converged = solver.solve(xs0, us0, max_iter, False, CSQP_REG_INIT)
     elapsed = time.perf_counter() - tic
+    tic = time.perf_counter()
+    for _ in range(3):
+        cost = cg.problem.calc(solver.xs, solver.us)
+        cg.problem.calcDiff(solver.xs, solver.us)
+    model_eval = (time.perf_counter() - tic) / 3
     if converged:
         status = "converged"
     elif solver.iter >= max_iter:
@@ -549,7 +561,8 @@ def _csqp(cg: CrocoddylGait, xs0: list, us0: list, max_iter: int) -> dict:
         status = "no step accepted"
     return {"status": status, "iterations": int(solver.iter), "solve_time_s": elapsed, "kkt": float(solver.KKT),
             "gaps": float(solver.gap_norm), "constraint_norm": float(solver.constraint_norm),
-            "history": np.array(recorder.rows), "xs": np.array(solver.xs), "us": np.array(solver.us)}
+            "history": np.array(recorder.rows), "objective": float(cost) * cg.j_ref,
+            "model_eval_s": model_eval, "xs": np.array(solver.xs), "us": np.array(solver.us)}
 
 
 def solve_crocoddyl(cg: CrocoddylGait, xs0: list, us0: list, label: str, max_iter: int) -> CrocoddylResult:
@@ -578,7 +591,8 @@ def solve_crocoddyl(cg: CrocoddylGait, xs0: list, us0: list, label: str, max_ite
     empty = np.zeros((1, 3)) * np.nan
     return CrocoddylResult(label, out["status"], out.get("iterations", 0), out.get("solve_time_s", np.nan),
                            out.get("kkt", np.nan), out.get("gaps", np.nan), out.get("constraint_norm", np.nan),
-                           out.get("history", empty), out.get("xs"), out.get("us"), cg)
+                           out.get("history", empty), out.get("objective", np.nan), out.get("model_eval_s", np.nan),
+                           out.get("xs"), out.get("us"), cg)
 
 
 # --- Crocoddyl's motion between its nodes ---------------------------------------------------------
@@ -727,9 +741,13 @@ def print_table(problem: Problem, ours: OursResult, ours_eval: Evaluated, runs: 
     row("status", [ours.status, *[r.status for r in runs]])
     row("iterations", [str(ours.iterations), *[str(r.iterations) for r in runs]])
     row("solve wall time (s)", [f"{ours.solve_time_s:.2f}", *[_fmt(r.solve_time_s, ".2f") for r in runs]])
+    row("  per iteration: all / model eval. (ms)", [
+        f"{ours.solve_time_s / max(ours.iterations, 1) * 1e3:.0f} / —",
+        *[f"{r.solve_time_s / max(r.iterations, 1) * 1e3:.0f} / {_fmt(r.model_eval_s * 1e3, '.0f')}" for r in runs]])
     row("  ∫Στ² settled to 0.1 %: iter / s", ["—", *[("{} / {:.1f}".format(*r.settled())) if r.xs is not None
                                                      else "—" for r in runs]])
     row("final KKT / gaps (CSQP's norms)", ["—", *[f"{_fmt(r.kkt, '.1e')} / {_fmt(r.gaps, '.1e')}" for r in runs]])
+    row("solver's own ∫Στ² + ε∫Σa² dt (N²m²s)", [f"{ours.objective:.4e}", *[_fmt(r.objective, ".4e") for r in runs]])
     row("solver's own ∫Στ² dt (N²m²s)", [f"{ours.cost_terms.get('tau_sq', np.nan):.4e}",
                                          *[(f"{r.tau_sq():.4e}" if r.us is not None else "—") for r in runs]])
     row("∫Στ² dt, our analysis (N²m²s)", per_eval(lambda e: f"{e.summary['tau_sq_integral_N2m2s']:.4e}"))
@@ -760,7 +778,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", nargs="?", default=str(EXPERIMENT))
     parser.add_argument("--max-iter", type=int, default=CSQP_MAX_ITER, help="CSQP iterations per run")
-    parser.add_argument("--quick", action="store_true", help="skip the refined Crocoddyl grid")
+    parser.add_argument("--dt-divisors", default="1,2",
+                        help="Crocoddyl runs from our optimum with dt = h / (points_per_interval · d) for each d "
+                             "(the run from the baseline uses d = 1)")
+    parser.add_argument("--quick", action="store_true", help="only d = 1")
     args = parser.parse_args(argv)
     check_crocoddyl_abi()
     problem = load_problem(Path(args.config))
@@ -775,9 +796,9 @@ def main(argv: list[str] | None = None) -> int:
     x0 = np.concatenate([start.q[0], start.v[0]])
 
     per = cfg.ocp.points_per_interval
-    plans = [("from baseline", per, lambda t: baseline_motion(problem, t)), ("from ours", per, ours.motion)]
-    if not args.quick:
-        plans.append((f"from ours, dt/{2}", 2 * per, ours.motion))
+    divisors = [1] if args.quick else [int(d) for d in args.dt_divisors.split(",")]
+    plans = [("from baseline", per, lambda t: baseline_motion(problem, t))]
+    plans += [("from ours" + (f", dt/{d}" if d > 1 else ""), d * per, ours.motion) for d in divisors]
     grids: dict[int, CrocoddylGait] = {}
     runs = []
     for label, steps, motion in plans:
