@@ -1,34 +1,38 @@
 """The headline gait solved twice: by this package (collocation, IPOPT) and by Crocoddyl (shooting, mim-solvers CSQP).
 
 Run: `make peers` (builds `.venv-peers` with the `peers` extra), or
-`.venv-peers/bin/python benchmarks/peers.py [CONFIG]` (default `experiments/optimal_gait.toml`).
+`.venv-peers/bin/python benchmarks/peers.py [CONFIG] [--runs baseline:1,ours:1,ours:2] [--max-iter 60] [--quick]`
+(default config `experiments/optimal_gait.toml`; a full run takes about 3 minutes on 2 cores).
 
-One run prints, for our optimum and for Crocoddyl's (solved twice: from the baseline, the warm
-start ours uses, and from our optimum): status, iterations and wall time of the solve; the
-solver's own objective; ∫Στ² dt, peak |τ| and the min ZMP margin re-evaluated by *our* analysis
-(`analyse_gait`: torques with the least-Στ² contact forces, ZMP, slip) on the output grid; the
-same constraint families of `constraints.py` checked on a 10× fine grid for both trajectories;
-and the difference in ∫Στ² in %. docs/peers.md explains where the two formulations differ.
+One run solves ours (IPOPT from the baseline), then Crocoddyl's problem from the same baseline
+and from our optimum (`--runs`: START:D, with dt = h / (points_per_interval · D)). It prints, per
+solve: status, iterations, wall time (also per iteration, and the share spent evaluating the
+models), when ∫Στ² settled, and the solver's own objective; per trajectory, re-evaluated by *our*
+analysis (`analyse_gait`: torques from the least-Στ² contact forces, ZMP, slip): ∫Στ² dt and its
+difference to ours in %, ε∫Σa² dt, peak |τ|, the min ZMP margin on the output and the fine grid,
+the stance slip; then every constraint family of `constraints.py` on a 10× fine grid of each
+trajectory. docs/peers.md explains where the formulations differ and what that does.
 
 The Crocoddyl problem (what could not be expressed is said where it is built):
 
 - the URDF on the planar base split into PX, PY, RZ joints (same q as ours; Pinocchio's
-  derivatives of the composite root joint are wrong, see `tripod_opt.bridge`); the robot stays
-  in the wall plane x–y: the contacts are `ContactModel3D` in LOCAL_WORLD_ALIGNED, whose
+  derivatives of the composite root joint are wrong, see `tripod_opt.bridge`). The robot stays in
+  the wall plane x–y: each stance foot is a `ContactModel3D` in LOCAL_WORLD_ALIGNED, whose
   wall-normal row is identically zero, with the damping Crocoddyl provides for a rank-deficient
   contact Jacobian (`CONTACT_DAMPING`). No rotation of the model is needed;
-- one differential action model per node (the trunk box moves with the paper's line), grouped
-  in phases with the stance feet as contacts, Baumgarte gains `BAUMGARTE`;
-- integrated by RK4 with a zero-order-hold torque; `points_per_interval` steps per collocation
+- one contact forward-dynamics model per node (the trunk box moves with the paper's line), the
+  stance feet of the node's phase as contacts, Baumgarte gains `BAUMGARTE`;
+- RK4 steps with the torque held over each step; `points_per_interval` steps per collocation
   interval, so every Crocoddyl node is one of our constraint points;
-- cost ∫Στ² dt + ε∫Σa² dt (ε from the config), normalised by its value on the baseline like ours;
-- inequality constraints at every node: the ZMP rows of `constraints.zmp` (the same buffered
-  margin as at our constraint points), the trunk box, the joint limits, the reach annulus (as
-  a knee-angle box, which it is on the knee's branch), the velocity and torque limits;
-- the swing foot lands on its new foothold at rest (equality at the first node of the next phase);
-- periodicity cannot be expressed (Crocoddyl fixes the initial state and has no constraint
-  between two nodes): the start state is fixed to our optimum's, and the end trunk pose and rate
-  are constrained to that start shifted by (0, Δy, 0) — our periodic rows with x(0) given.
+- cost ∫Στ² dt + ε∫Σa² dt (ε from the config), divided by its value on the baseline, as ours;
+- inequality rows at every node but the fixed first: the ZMP rows of `constraints.zmp` with the
+  buffered margin ours imposes at its points, the trunk box, the joint limits, the reach annulus
+  (as the knee-angle interval it is on the knee's branch), the velocity and torque limits; every
+  row divided by a physical scale, as ours;
+- the swing foot lands on its new foothold at rest (equality rows at the first node of the next phase);
+- periodicity cannot be expressed (Crocoddyl fixes the initial state and has no row linking two
+  nodes): the start state is fixed to our optimum's, and the end trunk pose and rate are
+  constrained to that start shifted by (0, Δy, 0), which are our periodic rows with x(0) given.
 """
 
 from __future__ import annotations
@@ -129,10 +133,9 @@ def output_times(problem: Problem) -> np.ndarray:
     return _sample_times(problem.gait, problem.cfg.output.dt_s)
 
 
-def analyse(problem: Problem, name: str, traj) -> tuple[dict, np.ndarray]:
-    """Our analysis of a sampled motion: the summary.json entry and the (K, 6) torques."""
-    analysis = _analyse_gait(problem.robot, name, traj)
-    return _gait_summary(problem.gait, analysis), analysis.torques.tau
+def analyse(problem: Problem, name: str, traj) -> dict:
+    """Our analysis of a sampled motion: its summary.json entry."""
+    return _gait_summary(problem.gait, _analyse_gait(problem.robot, name, traj))
 
 
 def torques_of(problem: Problem, traj) -> np.ndarray:
@@ -687,7 +690,7 @@ def evaluate(problem: Problem, name: str, sample, refine: int) -> Evaluated:
     """Our analysis on the output grid and the family checks on the fine grid of a motion (t, phase) → Trajectory."""
     t_out = output_times(problem)
     traj = sample(t_out, problem.gait.phase_index_at(t_out))
-    summary, _ = analyse(problem, name, traj)
+    summary = analyse(problem, name, traj)
     acc_sq = _trapezoid((traj.a**2).sum(axis=1), t_out)
     t_fine, labels = fine_grid(problem, refine)
     traj = sample(t_fine, labels)
@@ -772,16 +775,17 @@ def print_table(problem: Problem, ours: OursResult, ours_eval: Evaluated, runs: 
 
 
 FINE_REFINE = 10
+DEFAULT_RUNS = "baseline:1,ours:1,ours:2"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("config", nargs="?", default=str(EXPERIMENT))
     parser.add_argument("--max-iter", type=int, default=CSQP_MAX_ITER, help="CSQP iterations per run")
-    parser.add_argument("--dt-divisors", default="1,2",
-                        help="Crocoddyl runs from our optimum with dt = h / (points_per_interval · d) for each d "
-                             "(the run from the baseline uses d = 1)")
-    parser.add_argument("--quick", action="store_true", help="only d = 1")
+    parser.add_argument("--runs", default=DEFAULT_RUNS,
+                        help="Crocoddyl runs, comma-separated START:D with START baseline or ours and "
+                             f"dt = h / (points_per_interval · D) (default {DEFAULT_RUNS})")
+    parser.add_argument("--quick", action="store_true", help="only baseline:1,ours:1")
     args = parser.parse_args(argv)
     check_crocoddyl_abi()
     problem = load_problem(Path(args.config))
@@ -796,9 +800,12 @@ def main(argv: list[str] | None = None) -> int:
     x0 = np.concatenate([start.q[0], start.v[0]])
 
     per = cfg.ocp.points_per_interval
-    divisors = [1] if args.quick else [int(d) for d in args.dt_divisors.split(",")]
-    plans = [("from baseline", per, lambda t: baseline_motion(problem, t))]
-    plans += [("from ours" + (f", dt/{d}" if d > 1 else ""), d * per, ours.motion) for d in divisors]
+    motions = {"baseline": lambda t: baseline_motion(problem, t), "ours": ours.motion}
+    plans = []
+    for spec in ("baseline:1,ours:1" if args.quick else args.runs).split(","):
+        name, divisor = spec.split(":")
+        d = int(divisor)
+        plans.append((f"from {name}" + (f", dt/{d}" if d > 1 else ""), d * per, motions[name]))
     grids: dict[int, CrocoddylGait] = {}
     runs = []
     for label, steps, motion in plans:
