@@ -489,8 +489,7 @@ def build_crocoddyl(problem: Problem, x0: np.ndarray, steps_per_interval: int | 
     dam = crocoddyl.DifferentialActionModelContactFwdDynamics(
         state, actuation, contact_set(last), crocoddyl.CostModelSum(state, nu), constraints, CONTACT_DAMPING, True)
     terminal = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, 0.0)
-    shooting = crocoddyl.ShootingProblem(x0, running, terminal)
-    shooting.nthreads = 1  # Python residuals inside; one core, as IPOPT
+    shooting = crocoddyl.ShootingProblem(x0, running, terminal)  # one thread: the wheels have no multithreading
     return CrocoddylGait(shooting, running, np.array(node_t), np.array(node_phase), np.array(dts), first, x0, n_rows,
                          j_ref)
 
@@ -569,7 +568,7 @@ def _csqp(cg: CrocoddylGait, xs0: list, us0: list, max_iter: int) -> dict:
 
 
 def solve_crocoddyl(cg: CrocoddylGait, xs0: list, us0: list, label: str, max_iter: int) -> CrocoddylResult:
-    """CSQP in a forked child: a NaN in its line search aborts the process (an exception inside an OpenMP loop)."""
+    """CSQP in a forked child: a NaN in a trial step of its line search ("step_error") aborted the whole process."""
     import multiprocessing as mp
 
     ctx = mp.get_context("fork")
