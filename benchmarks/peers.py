@@ -231,6 +231,7 @@ BAUMGARTE = np.array([100.0, 20.0])  # (Kp 1/s², Kd 1/s): critically damped, 0.
 CONTACT_DAMPING = 1e-12  # regularises J M⁻¹ Jᵀ, whose wall-normal rows are zero (planar motion)
 CSQP_MAX_ITER = 60
 CSQP_TOLERANCE = 1e-6  # mim-solvers' default KKT tolerance
+CSQP_MAX_QP_ITER = 1000  # mim-solvers' default ADMM iterations per QP
 CSQP_REG_INIT = 1.0  # initial regularisation; with mim-solvers' default (1e-9) the first steps from the baseline
 # diverge (gaps grow to 1e5) until a NaN aborts the process
 FREE = np.inf
@@ -512,7 +513,7 @@ class CrocoddylResult:
     kkt: float
     gaps: float  # ‖gaps‖₁ (CSQP's measure)
     constraint_norm: float  # ‖constraint violation‖₁ (CSQP's measure)
-    history: np.ndarray  # (iterations, 3): wall time (s) since the start, Σ dt ‖u‖², KKT, at each callback
+    history: np.ndarray  # (iterations, 4): wall time (s) since the start, Σ dt ‖u‖², KKT, ADMM iterations of the QP
     objective: float  # its own ∫Στ² + ε∫Σa² (the cost, un-normalised)
     model_eval_s: float  # one calc + calcDiff of the whole problem at the solution (each iteration does one)
     xs: np.ndarray | None
@@ -539,12 +540,13 @@ class _Recorder(mim_solvers.CallbackAbstract):
     def __call__(self, solver, *args):
         us = np.array(solver.us)
         self.rows.append((time.perf_counter() - self.start, float(np.sum(self.dt * (us**2).sum(axis=1))),
-                          float(solver.KKT)))
+                          float(solver.KKT), float(min(solver.qp_iters, solver.max_qp_iters))))
 
 
 def _csqp(cg: CrocoddylGait, xs0: list, us0: list, max_iter: int) -> dict:
     solver = mim_solvers.SolverCSQP(cg.problem)
     solver.termination_tolerance = CSQP_TOLERANCE
+    solver.max_qp_iters = CSQP_MAX_QP_ITER
     recorder = _Recorder(cg.dt)
     solver.setCallbacks([recorder])
     recorder.start = tic = time.perf_counter()
@@ -590,7 +592,7 @@ def solve_crocoddyl(cg: CrocoddylGait, xs0: list, us0: list, label: str, max_ite
         proc.join()
         out = {"status": f"crashed (exit code {proc.exitcode})"}
     proc.join()
-    empty = np.zeros((1, 3)) * np.nan
+    empty = np.full((1, 4), np.nan)
     return CrocoddylResult(label, out["status"], out.get("iterations", 0), out.get("solve_time_s", np.nan),
                            out.get("kkt", np.nan), out.get("gaps", np.nan), out.get("constraint_norm", np.nan),
                            out.get("history", empty), out.get("objective", np.nan), out.get("model_eval_s", np.nan),
@@ -748,6 +750,8 @@ def print_table(problem: Problem, ours: OursResult, ours_eval: Evaluated, runs: 
         *[f"{r.solve_time_s / max(r.iterations, 1) * 1e3:.0f} / {_fmt(r.model_eval_s * 1e3, '.0f')}" for r in runs]])
     row("  ∫Στ² settled to 0.1 %: iter / s", ["—", *[("{} / {:.1f}".format(*r.settled())) if r.xs is not None
                                                      else "—" for r in runs]])
+    row("QP (ADMM) iterations per SQP iteration", ["—", *[_fmt(float(np.nanmean(r.history[:, 3])), ".0f")
+                                                          + f" (cap {CSQP_MAX_QP_ITER})" for r in runs]])
     row("final KKT / gaps (CSQP's norms)", ["—", *[f"{_fmt(r.kkt, '.1e')} / {_fmt(r.gaps, '.1e')}" for r in runs]])
     row("solver's own ∫Στ² + ε∫Σa² dt (N²m²s)", [f"{ours.objective:.4e}", *[_fmt(r.objective, ".4e") for r in runs]])
     row("solver's own ∫Στ² dt (N²m²s)", [f"{ours.cost_terms.get('tau_sq', np.nan):.4e}",
