@@ -175,10 +175,17 @@ def check_trajectory(problem: Problem, traj) -> dict:
     )
     out = {}
     for family, builder in _families.FAMILIES.items():
-        excess = [np.maximum(b.lower - np.array(b.expr, float).ravel(), np.array(b.expr, float).ravel() - b.upper)
-                  for b in builder(points)]
-        worst = float(np.max(np.concatenate(excess))) if excess and sum(e.size for e in excess) else np.nan
-        out[family] = (max(worst, 0.0) if np.isfinite(worst) else (0.0 if np.isnan(worst) else np.inf), worst)
+        excess = [np.zeros(0)]
+        for block in builder(points):
+            value = np.array(block.expr, float).ravel()
+            with np.errstate(invalid="ignore"):
+                excess.append(np.maximum(block.lower - value, value - block.upper))
+        excess = np.concatenate(excess)
+        if excess.size == 0:
+            out[family] = (0.0, float("nan"))  # no rows (e.g. stance: exact by construction in ours)
+            continue
+        worst = float(np.max(np.where(np.isnan(excess), np.inf, excess)))  # undefined counts as violated, as verify
+        out[family] = (max(worst, 0.0), worst)
     stance = traj.stance
     slip = np.linalg.norm(torques.foot_positions_m - traj.footholds, axis=-1)[stance]
     out["stance_slip"] = (float(slip.max()), float(slip.max()))
