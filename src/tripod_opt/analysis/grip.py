@@ -67,6 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import scipy.sparse as sp
 from scipy.optimize import linprog
 
 from tripod_opt.config import GripConfig, validate_grip
@@ -82,6 +83,10 @@ IN_PLANE = (0, 1, 5)  # rows F_x, F_y, M_z: balanced by the in-plane solution
 FEET_ON_WALL_TOL_M = 1e-9  # the URDF's foot pins must put the feet on z = 0
 POINT_FEET_STATEMENT = "infeasible for point feet"
 LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier LP stage's optimum: room for rounding, not for drift
+FEASIBILITY_TOL = 1e-9  # N, N·m: equality imbalance of a phase-one vertex that still counts as holding
+LEVER_TOL_M = 1e-9  # a lever arm shorter than this is rounding (support lines horizontal to the IK's 1e-14 m)
+BATCH_SAMPLES = 50  # samples per stacked LP (`least_adhesions_lp`)
+LP_STAGES = 4  # adhesion, feet's needs, pulls, pad moments (`least_adhesion`)
 
 
 # --- the admissible set as linear rows -------------------------------------------------------------
@@ -200,13 +205,18 @@ def gravito_inertial_wrench(robot: Robot, traj: Trajectory) -> GravitoInertialWr
     for k in range(k_count):
         rate = pin.computeCentroidalMomentumTimeVariation(model, data, traj.q[k], traj.v[k], traj.a[k])
         force[k] = data.mass[0] * model.gravity.linear - rate.linear
-        moment[k] = np.cross(data.com[0], force[k]) - rate.angular
+        moment[k] = _cross3(data.com[0], force[k]) - rate.angular
         pin.updateFramePlacements(model, data)  # the call above ran the forward kinematics
         feet[k] = [data.oMf[fid].translation for fid in robot.foot_frame_ids]
     off_wall = float(np.abs(feet[..., 2]).max())
     if off_wall > FEET_ON_WALL_TOL_M:
         raise ValueError(f"grip: the feet are {off_wall:.3g} m off the wall z = 0; the analysis needs them on it")
     return GravitoInertialWrench(force_N=force, moment_Nm=moment, feet_m=feet)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors (np.cross costs ~20 µs a call, most of the loop above)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 # --- the distribution of one sample --------------------------------------------------------------------
@@ -237,17 +247,18 @@ class GripSolveError(RuntimeError):
 
 @dataclass(frozen=True)
 class _Lp:
-    """A ≤/= LP over x with bounds, in scipy.optimize.linprog's form."""
+    """A ≤/= LP over x with bounds, in scipy.optimize.linprog's form, and its lexicographic objectives."""
 
     a_ub: np.ndarray
     b_ub: np.ndarray
     a_eq: np.ndarray
     b_eq: np.ndarray
     bounds: list[tuple[float | None, float | None]]
+    objectives: tuple[np.ndarray, ...]  # stage by stage (`least_adhesion`)
 
 
-def _lexicographic(lp: _Lp, objectives: list[np.ndarray]) -> tuple[np.ndarray, list[float]] | None:
-    """Minimise the objectives in turn, each stage keeping the earlier ones at their optima.
+def _lexicographic(lp: _Lp, stages: int) -> tuple[np.ndarray, list[float]] | None:
+    """Minimise the first `stages` objectives in turn, each stage keeping the earlier ones at their optima.
 
     Returns the last stage's solution and every stage's optimum, or None when the first stage is
     infeasible; any other failure raises GripSolveError (a failed solve is reported, never papered
@@ -257,46 +268,32 @@ def _lexicographic(lp: _Lp, objectives: list[np.ndarray]) -> tuple[np.ndarray, l
     """
     a_ub, b_ub = lp.a_ub, lp.b_ub
     x, optima = None, []
-    for stage, cost in enumerate(objectives):
+    for stage, cost in enumerate(lp.objectives[:stages]):
         result = linprog(cost, A_ub=a_ub, b_ub=b_ub, A_eq=lp.a_eq, b_eq=lp.b_eq, bounds=lp.bounds, method="highs")
         if result.status == 2 and stage == 0:
             return None
         if result.status != 0:
-            raise GripSolveError(f"grip LP, stage {stage + 1} of {len(objectives)}: {result.message}")
+            raise GripSolveError(f"grip LP, stage {stage + 1} of {stages}: {result.message}")
         x = result.x
         optima.append(float(cost @ x))
         a_ub = np.vstack([a_ub, cost])
-        b_ub = np.append(b_ub, optima[-1] + LEXICOGRAPHIC_TOL * max(abs(optima[-1]), 1e-3))
+        b_ub = np.append(b_ub, _keep(np.array([optima[-1]]))[0])
     return x, optima
 
 
-def least_adhesion(sample: GripSample, rows: ContactRows) -> Distribution:
-    """The distribution that needs the least adhesion, by four lexicographic LPs.
+def _keep(optima: np.ndarray) -> np.ndarray:
+    """Upper bound that holds an earlier stage at its optimum: room for rounding, not for drift."""
+    return optima + LEXICOGRAPHIC_TOL * np.maximum(np.abs(optima), 1e-3)
 
-    Variables: per stance foot i its wrench wᵢ, its own adhesion need tᵢ ≥ 0, its pull pᵢ ≥ max(0, −f_nᵢ)
-    and bounds sᵢ ≥ (|m_xᵢ|, |m_yᵢ|); the common adhesion F ≥ 0. Constraints: `rows` with tᵢ in place
-    of F_adh (rows.wrench wᵢ ≤ rows.adhesion tᵢ), tᵢ ≤ F, and the out-of-plane balance (rows F_z, M_x,
-    M_y of `wrench_balance_rows`) with the gravito-inertial wrench. The shear f_t of each foot is fixed
-    to the planned in-plane solution (bounds lb = ub): the joint torques of the plan were computed
-    with those forces, and the in-plane balance holds by construction. The optimiser, whose shear
-    forces are decision variables, uses the same rows with the shear free.
 
-    1. minimise F: the least adhesion F* of this sample (inf when no F suffices);
-    2. minimise Σ tᵢ: the feet that do not bind need as little as the binding one allows;
-    3. minimise Σ pᵢ: no pull that the first two stages do not require;
-    4. minimise Σ (|m_xᵢ| + |m_yᵢ|): no pad moment either (e.g. none exchanged between two pads),
-       so each centre of pressure is as central as the earlier stages allow.
-
-    The out-of-plane problem is statically indeterminate (two pads: 6 unknowns, 3 equations); the
-    real split depends on the compliance of legs and pads. This is the most favourable one, so the
-    least F_adh is a necessary condition for the gait to hold.
-    """
+def _sample_lp(sample: GripSample, rows: ContactRows, free_shear: bool) -> _Lp:
+    """The LP of one sample (`least_adhesion`); x = [w…, t…, p…, (s_x, s_y)…, F]."""
     feet = np.asarray(sample.feet_m, dtype=float).reshape(-1, 2)
     n = len(feet)
     shear = np.asarray(sample.shear_N, dtype=float).reshape(n, 2)
     n_rows = len(rows.adhesion)
     n_w = N_WRENCH * n
-    t_col, p_col, s_col, f_col = n_w, n_w + n, n_w + 2 * n, n_w + 4 * n  # x = [w…, t…, p…, (s_x, s_y)…, F]
+    t_col, p_col, s_col, f_col = n_w, n_w + n, n_w + 2 * n, n_w + 4 * n
     a_ub = np.zeros((n * (n_rows + 6), f_col + 1))
     for i in range(n):
         block = slice(i * n_rows, (i + 1) * n_rows)
@@ -307,23 +304,395 @@ def least_adhesion(sample: GripSample, rows: ContactRows) -> Distribution:
         a_ub[r + 1, [N_WRENCH * i + F_N, p_col + i]] = -1.0, -1.0  # −f_nᵢ ≤ pᵢ
         for j, (axis, sign) in enumerate(((3, 1.0), (3, -1.0), (4, 1.0), (4, -1.0))):
             a_ub[r + 2 + j, [N_WRENCH * i + axis, s_col + 2 * i + (axis - 3)]] = sign, -1.0  # ±m ≤ s
-    a_eq = np.zeros((len(OUT_OF_PLANE), f_col + 1))
-    a_eq[:, :n_w] = wrench_balance_rows(feet)[list(OUT_OF_PLANE)]
-    b_eq = -np.concatenate([sample.force_N, sample.moment_Nm])[list(OUT_OF_PLANE)]
+    balanced = list(OUT_OF_PLANE + IN_PLANE) if free_shear else list(OUT_OF_PLANE)
+    a_eq = np.zeros((len(balanced), f_col + 1))
+    a_eq[:, :n_w] = wrench_balance_rows(feet)[balanced]
+    b_eq = -np.concatenate([sample.force_N, sample.moment_Nm])[balanced]
     bounds: list[tuple[float | None, float | None]] = []
     for i in range(n):
-        bounds += [(None, None), *[(s, s) for s in shear[i]], (None, None), (None, None)]
+        shear_bounds = [(None, None)] * 2 if free_shear else [(s, s) for s in shear[i]]
+        bounds += [(None, None), *shear_bounds, (None, None), (None, None)]
     bounds += [(0.0, None)] * (4 * n + 1)
     objectives = [np.zeros(f_col + 1) for _ in range(4)]
     for stage, cols in enumerate((slice(f_col, f_col + 1), slice(t_col, p_col), slice(p_col, s_col),
                                   slice(s_col, f_col))):
         objectives[stage][cols] = 1.0
-    solved = _lexicographic(_Lp(a_ub, np.zeros(len(a_ub)), a_eq, b_eq, bounds), objectives)
-    if solved is None:
+    return _Lp(a_ub, np.zeros(len(a_ub)), a_eq, b_eq, bounds, tuple(objectives))
+
+
+def _distribution(rows: ContactRows, n: int, x: np.ndarray | None, adhesion_N: float) -> Distribution:
+    if x is None:
         return Distribution(math.inf, np.full((n, N_WRENCH), np.nan), np.full(n, math.inf))
+    wrench = x[: N_WRENCH * n].reshape(n, N_WRENCH)
+    return Distribution(adhesion_N, wrench, foot_adhesion_need(rows, wrench))
+
+
+def least_adhesion(sample: GripSample, rows: ContactRows, free_shear: bool = False,
+                   stages: int = LP_STAGES) -> Distribution:
+    """The distribution that needs the least adhesion, by four lexicographic LPs (one sample).
+
+    Variables: per stance foot i its wrench wᵢ, its own adhesion need tᵢ ≥ 0, its pull pᵢ ≥ max(0, −f_nᵢ)
+    and bounds sᵢ ≥ (|m_xᵢ|, |m_yᵢ|); the common adhesion F ≥ 0. Constraints: `rows` with tᵢ in place
+    of F_adh (rows.wrench wᵢ ≤ rows.adhesion tᵢ), tᵢ ≤ F, and the out-of-plane balance (rows F_z, M_x,
+    M_y of `wrench_balance_rows`) with the gravito-inertial wrench. The shear f_t of each foot is fixed
+    to the planned in-plane solution (bounds lb = ub): the joint torques of the plan were computed
+    with those forces, and the in-plane balance holds by construction. With `free_shear` the shear
+    is a variable too, held by the in-plane balance rows (F_x, F_y, M_z) instead: the least adhesion
+    of any split of the in-plane forces, what the optimiser's grip family can reach.
+
+    1. minimise F: the least adhesion F* of this sample (inf when no F suffices);
+    2. minimise Σ tᵢ: the feet that do not bind need as little as the binding one allows;
+    3. minimise Σ pᵢ: no pull that the first two stages do not require;
+    4. minimise Σ (|m_xᵢ| + |m_yᵢ|): no pad moment either (e.g. none exchanged between two pads),
+       so each centre of pressure is as central as the earlier stages allow.
+
+    `stages` < 4 stops early (only F* is then meaningful, the wrench is any least-adhesion one).
+    The out-of-plane problem is statically indeterminate (two pads: 6 unknowns, 3 equations); the
+    real split depends on the compliance of legs and pads. This is the most favourable one, so the
+    least F_adh is a necessary condition for the gait to hold. `least_adhesions` solves the same LPs
+    for many samples at once.
+    """
+    n = len(np.asarray(sample.feet_m).reshape(-1, 2))
+    solved = _lexicographic(_sample_lp(sample, rows, free_shear), stages)
+    if solved is None:
+        return _distribution(rows, n, None, math.inf)
     x, optima = solved
-    wrench = x[:n_w].reshape(n, N_WRENCH)
-    return Distribution(optima[0], wrench, foot_adhesion_need(rows, wrench))
+    return _distribution(rows, n, x, optima[0])
+
+
+def _bounds_array(bounds: list[tuple[float | None, float | None]]) -> np.ndarray:
+    """(n, 2) float bounds, None as ∓inf."""
+    lower = [-np.inf if lo is None else lo for lo, _ in bounds]
+    upper = [np.inf if hi is None else hi for _, hi in bounds]
+    return np.column_stack([lower, upper]).astype(float)
+
+
+def _feasible(lps: list[_Lp]) -> np.ndarray:
+    """(K,) bool: the sample's LP is feasible for some F (phase one of the simplex, samples stacked).
+
+    Every equality row gets slacks e⁺, e⁻ ≥ 0 and Σ (e⁺ + e⁻) is minimised: zero exactly when the
+    rows can hold, which for F unbounded above is the first stage's feasibility. A vertex solution
+    leaves e = 0 to rounding where the rows hold; `FEASIBILITY_TOL` separates that from a real
+    imbalance (at least mN, mN·m on these robots).
+    """
+    out = []
+    for part in _chunks(lps):
+        slacks = [np.hstack([np.eye(len(lp.b_eq)), -np.eye(len(lp.b_eq))]) for lp in part]
+        phase_one = [_Lp(np.hstack([lp.a_ub, np.zeros((len(lp.b_ub), s.shape[1]))]), lp.b_ub,
+                         np.hstack([lp.a_eq, s]), lp.b_eq, [*lp.bounds, *[(0.0, None)] * s.shape[1]],
+                         (np.concatenate([np.zeros(lp.a_ub.shape[1]), np.ones(s.shape[1])]),))
+                     for lp, s in zip(part, slacks)]
+        stack = _Stack(phase_one)
+        out.append(stack.optima(stack.solve(stack.cost(0), "feasibility"), 0) <= FEASIBILITY_TOL)
+    return np.concatenate(out)
+
+
+def _chunks(items: list) -> list[list]:
+    return [items[i : i + BATCH_SAMPLES] for i in range(0, len(items), BATCH_SAMPLES)]
+
+
+class _Stack:
+    """Per-sample LPs stacked block-diagonally into one sparse LP (one HiGHS call per stage)."""
+
+    def __init__(self, lps: list[_Lp]):
+        self.lps = lps
+        self.a_ub = sp.block_diag([sp.csr_matrix(lp.a_ub) for lp in lps], format="csr")  # csr: no stored zeros
+        self.b_ub = np.concatenate([lp.b_ub for lp in lps])
+        self.a_eq = sp.block_diag([sp.csr_matrix(lp.a_eq) for lp in lps], format="csr")
+        self.b_eq = np.concatenate([lp.b_eq for lp in lps])
+        self.bounds = _bounds_array([b for lp in lps for b in lp.bounds])
+        self.owner = np.concatenate([np.full(lp.a_ub.shape[1], j) for j, lp in enumerate(lps)])
+        self.starts = np.concatenate([[0], np.cumsum([lp.a_ub.shape[1] for lp in lps])])
+
+    def cost(self, stage: int) -> np.ndarray:
+        return np.concatenate([lp.objectives[stage] for lp in self.lps])
+
+    def solve(self, cost: np.ndarray, what: str) -> np.ndarray:
+        result = linprog(cost, A_ub=self.a_ub, b_ub=self.b_ub, A_eq=self.a_eq, b_eq=self.b_eq, bounds=self.bounds,
+                         method="highs")
+        if result.status != 0:
+            raise GripSolveError(f"grip LP ({what}, {len(self.lps)} samples stacked): {result.message}")
+        return result.x
+
+    def optima(self, x: np.ndarray, stage: int) -> np.ndarray:
+        """Each sample's own objective value at x."""
+        return np.bincount(self.owner, weights=self.cost(stage) * x, minlength=len(self.lps))
+
+    def keep(self, stage: int, optima: np.ndarray) -> None:
+        """Add one row per sample holding its stage objective at its own optimum (`_lexicographic`)."""
+        cost = self.cost(stage)
+        rows = sp.csr_matrix((cost, (self.owner, np.arange(cost.size))), shape=(len(self.lps), cost.size))
+        rows.eliminate_zeros()
+        self.a_ub = sp.vstack([self.a_ub, rows], format="csr")
+        self.b_ub = np.concatenate([self.b_ub, _keep(optima)])
+
+    def sample(self, x: np.ndarray, j: int) -> np.ndarray:
+        return x[self.starts[j] : self.starts[j + 1]]
+
+
+def _always_feasible(rows: ContactRows) -> bool:
+    """Every row loosens with F_adh (a > 0): then any sample on two or more distinct feet has a distribution
+    for F large enough (the balance rows are solvable in (f_n, m) and, with the shear free, in f_t), so the
+    phase-one LP can be skipped."""
+    return bool(np.all(rows.adhesion > 0))
+
+
+def least_adhesions_lp(samples: list[GripSample], rows: ContactRows, free_shear: bool = False,
+                       stages: int = LP_STAGES) -> list[Distribution]:
+    """`least_adhesion` of many samples, stacked: one sparse LP per stage and batch of samples.
+
+    The samples share no variable, so the stacked LP (block-diagonal rows, the sum of the samples'
+    objectives) is separable: its optimum is every sample's own optimum. Each stage then holds every
+    sample at its own optimum (one row per sample, the tolerance of `_lexicographic`), so the stages
+    are exactly those of the per-sample LPs; a test checks the two routes agree. Infeasible samples
+    (no F at all, e.g. two point feet) would make the stack infeasible: a phase-one LP (`_feasible`)
+    finds them first. Batches of `BATCH_SAMPLES`: the dual simplex's work per iteration grows with the
+    stack, the call overhead shrinks with it; ~50 samples is the measured optimum.
+    """
+    sizes = [len(np.asarray(s.feet_m).reshape(-1, 2)) for s in samples]
+    lps = [_sample_lp(s, rows, free_shear) for s in samples]
+    feasible = np.ones(len(lps), bool) if _always_feasible(rows) or not lps else _feasible(lps)
+    out = [_distribution(rows, n, None, math.inf) for n in sizes]
+    keep = np.flatnonzero(feasible)
+    for part in _chunks(list(keep)):
+        stack = _Stack([lps[k] for k in part])
+        first = x = None
+        for stage in range(stages):
+            x = stack.solve(stack.cost(stage), f"stage {stage + 1} of {stages}")
+            optima = stack.optima(x, stage)
+            first = optima if first is None else first
+            stack.keep(stage, optima)
+        for j, k in enumerate(part):
+            out[k] = _distribution(rows, sizes[k], stack.sample(x, j), float(first[j]))
+    return out
+
+
+# --- two stance feet: the same LP in closed form ----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _RowGroups:
+    """`ContactRows` split by what they bound; every row reads u·x ≤ a N with N = f_n + F_adh."""
+
+    friction_u: np.ndarray  # (nf, 2) on the shear
+    friction_a: np.ndarray  # (nf,) > 0
+    pad_u: np.ndarray  # (np, 2) on the pad moment
+    pad_a: np.ndarray  # (np,) ≥ 0 (0: that direction of m is not allowed at all)
+
+
+def _row_groups(rows: ContactRows) -> _RowGroups:
+    w = rows.wrench
+    if not np.allclose(w[:, F_N], -rows.adhesion, rtol=0, atol=1e-15):
+        raise ValueError("grip: contact rows must read u·x ≤ a (f_n + F_adh) (see contact_rows)")
+    on_shear = np.any(w[:, F_T] != 0, axis=1)
+    on_pad = np.any(w[:, M_PAD] != 0, axis=1)
+    if np.any(on_shear & on_pad) or np.any(on_shear & ~(rows.adhesion > 0)):
+        raise ValueError("grip: a contact row mixes shear and pad moment, or bounds the shear without adhesion")
+    return _RowGroups(w[on_shear][:, F_T], rows.adhesion[on_shear], w[on_pad][:, M_PAD], rows.adhesion[on_pad])
+
+
+def _interval(c0: np.ndarray, c1: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """{f : c0 − f c1 ≤ rhs} for rows (K, r) (moment rows: c1 a lever arm [m]): its ends (K,) and whether
+    it is empty.
+
+    Rounding decides two things here, as a solver's tolerances would. A row with a lever arm below
+    LEVER_TOL_M (a support line that is horizontal up to the IK's 1e-14 m) says nothing reliable
+    about f: its end is taken with the row loosened by FEASIBILITY_TOL (far away unless the row is
+    violated by more). Rows that pin f from both sides (a point foot: m(f) = 0) meet only up to
+    rounding: when the ends cross, the set is the middle of all rows loosened by FEASIBILITY_TOL,
+    if that is not empty. A row with c1 = 0 is empty when c0 > rhs + FEASIBILITY_TOL.
+    """
+    flat = c1 == 0.0
+    weak = np.abs(c1) < LEVER_TOL_M
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loose = (c0 - rhs - FEASIBILITY_TOL) / c1
+        bound = np.where(weak, loose, (c0 - rhs) / c1)
+
+    def ends(b):
+        lo = np.max(np.where(~flat & (c1 > 0), b, -np.inf), axis=1, initial=-np.inf)
+        hi = np.min(np.where(~flat & (c1 < 0), b, np.inf), axis=1, initial=np.inf)
+        return lo, hi
+
+    lo, hi = ends(bound)
+    loose_lo, loose_hi = ends(loose)
+    empty = np.any(flat & (c0 > rhs + FEASIBILITY_TOL), axis=1) | (loose_lo > loose_hi)
+    crossed = lo > hi
+    with np.errstate(invalid="ignore"):
+        mid = 0.5 * (loose_lo + loose_hi)
+    return np.where(crossed, mid, lo), np.where(crossed, mid, hi), empty
+
+
+def _max_of_lines(alpha: np.ndarray, beta: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """max_j (α_j + β_j f) for lines (K, L) at points f (K, C): (K, C); NaN where f is NaN (no candidate)."""
+    out = np.full(f.shape, -np.inf)
+    with np.errstate(invalid="ignore"):  # 0 · ±inf at an unbounded interval's end: not a candidate
+        for j in range(alpha.shape[1]):  # line by line: no (K, C, L) temporary
+            np.fmax(out, alpha[:, j : j + 1] + beta[:, j : j + 1] * f, out=out)
+    return np.where(np.isnan(f), np.nan, out)
+
+
+def _crossings(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """(K, L(L−1)/2) abscissae where two lines α + β f meet (NaN for parallel ones)."""
+    i, j = np.triu_indices(alpha.shape[1], 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (alpha[:, j] - alpha[:, i]) / (beta[:, i] - beta[:, j])
+    return np.where(np.isfinite(f), f, np.nan)
+
+
+def _argmin_on(values: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest value among candidates f (K, C) inside [lo, hi], and where; inf when none is."""
+    inside = np.isfinite(f) & (f >= lo[:, None]) & (f <= hi[:, None])
+    values = np.where(inside, values, np.inf)
+    k = np.argmin(values, axis=1)
+    rows = np.arange(len(f))
+    return values[rows, k], f[rows, k]
+
+
+def _two_feet(samples: list[GripSample], rows: ContactRows, stages: int) -> list[Distribution]:
+    """`least_adhesion` of samples on two stance feet, without an LP solver (fixed shear).
+
+    Reduction (module conventions; docs/grip.md "The distribution"). Write the normal forces
+    f_n1 = −e − f, f_n2 = −e + f with e = F_z / 2, so the force balance holds for every f; the pads'
+    moments must then sum to m(f) = b − f v, b = (−M_x + e (y_1 + y_2), −M_y − e (x_1 + x_2)),
+    v = (d_y, −d_x), d = p_2 − p_1 (balance rows M_x, M_y). Every pad row is u·m ≤ a N: the pad
+    set is a cone, so two pads hold a total m exactly when γ(m) ≤ N_1 + N_2, with γ(m) = max_k u_k·m / a_k
+    (and u_k·m ≤ 0 where a_k = 0), split as m_i = θ_i m. The fixed shear enters only as a lower bound
+    on each pad load, N_i ≥ ℓ_i = max(0, max_k u_k·f_ti / a_k). With G = F − e (so N_{1,2} = G ∓ f):
+
+    1. F* − e = min over f of max(ℓ_1 + f, ℓ_2 − f, max_k u_k·m(f) / (2 a_k), −e): the lower envelope
+       of lines, minimised at a crossing of two of them;
+    2. for f in the stage-1 set I (F = F*), the least Σ tᵢ over the split is
+       T(f) = c_1 + c_2 + max(0, γ(m(f)) − τ_1 − τ_2), cᵢ = max(0, ℓᵢ − f_ni), τ_1 = max(ℓ_1, −e − f),
+       τ_2 = max(ℓ_2, −e + f) (each foot's need is flat until its gauge share reaches τᵢ, then rises
+       one for one). T is convex and piecewise linear: its minimum over I is at a breakpoint;
+    3. among the f with T(f) = T* (an interval), the least Σ pᵢ = max(0, e + f) + max(0, e − f), even
+       in f: the f nearest 0;
+    4. the least Σ ‖mᵢ‖₁ is ‖m(f*)‖₁, reached by every split m_i = θ_i m that keeps T* (and by others):
+       the LP leaves the split open. Here the pads share m in proportion to their loads, θ_1 = N_1 / ΣN,
+       as far as stage 2 allows (clipped into its range of θ_1): centres of pressure as equal as they
+       can be. The LP route returns whichever optimal vertex its simplex reaches.
+
+    The same tolerances as `_lexicographic`: each stage keeps the earlier optima to LEXICOGRAPHIC_TOL.
+    `stages` < 4: the wrench is the one of stage 3 (or, for 1, f at stage 1's crossing).
+    """
+    groups = _row_groups(rows)
+    k_count = len(samples)
+    feet = np.array([s.feet_m for s in samples], dtype=float).reshape(k_count, 2, 2)
+    shear = np.array([s.shear_N for s in samples], dtype=float).reshape(k_count, 2, 2)
+    force = np.array([s.force_N for s in samples], dtype=float).reshape(k_count, 3)
+    moment = np.array([s.moment_Nm for s in samples], dtype=float).reshape(k_count, 3)
+    ell = np.maximum(0.0, np.max(shear @ groups.friction_u.T / groups.friction_a, axis=2, initial=0.0))  # (K, 2)
+    e = force[:, 2] / 2.0
+    d = feet[:, 1] - feet[:, 0]
+    # a support line horizontal or vertical up to the IK's rounding is exactly so: a lever arm of 1e-13 m
+    # would tilt the flat optima of stages 2-3 by more than their tolerance, and pick their far end
+    v = np.column_stack([d[:, 1], -d[:, 0]])
+    v = np.where(np.abs(v) < LEVER_TOL_M, 0.0, v)
+    b = np.column_stack([-moment[:, 0] + e * feet[:, :, 1].sum(axis=1), -moment[:, 1] - e * feet[:, :, 0].sum(axis=1)])
+    ub, uv = b @ groups.pad_u.T, v @ groups.pad_u.T  # u_k·b, u_k·v: (K, np)
+    held = groups.pad_a > 0  # pad directions that loosen with the load
+    zero_lo, zero_hi, no_pad = _interval(ub[:, ~held], uv[:, ~held], np.zeros((k_count, int((~held).sum()))))
+    a = groups.pad_a[held]
+    gauge_alpha, gauge_beta = ub[:, held] / a, -uv[:, held] / a  # γ(m(f)) = max(0, max_k α_k + β_k f)
+    one = np.ones((k_count, 1))
+    alpha = np.hstack([ell[:, :1], ell[:, 1:], gauge_alpha / 2.0, -e[:, None]])
+    beta = np.hstack([one, -one, gauge_beta / 2.0, 0.0 * one])
+    candidates = np.hstack([_crossings(alpha, beta), zero_lo[:, None], zero_hi[:, None]])
+    g_star, f1 = _argmin_on(_max_of_lines(alpha, beta, candidates), candidates, zero_lo, zero_hi)
+    feasible = np.isfinite(g_star) & ~no_pad
+    adhesion = np.where(feasible, g_star + e, np.inf)
+    f = np.where(feasible, f1, 0.0)
+    if stages >= 2:
+        f = np.where(feasible, _two_feet_later_stages(ell, e, ub, uv, groups.pad_a, zero_lo, zero_hi,
+                                                      np.where(feasible, adhesion, 0.0), stages), 0.0)
+    g = adhesion - e
+    load = np.column_stack([g - f, g + f])  # N_1, N_2 at F*
+    m_total = b - f[:, None] * v
+    gamma = np.maximum(0.0, np.max(m_total @ groups.pad_u[held].T / a, axis=1, initial=0.0))
+    if stages >= 4:
+        theta = _proportional_share(ell, e, f, load, gamma)
+    else:  # pads in proportion to their loads: within every pad when the total is (stage 1's γ ≤ ΣN)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            theta = np.where(load.sum(axis=1) > 0, load[:, 0] / load.sum(axis=1), 0.5)
+    wrench = np.zeros((k_count, 2, N_WRENCH))
+    wrench[:, :, F_N] = np.column_stack([-e - f, -e + f])
+    wrench[:, :, F_T] = shear
+    wrench[:, 0, M_PAD] = theta[:, None] * m_total
+    wrench[:, 1, M_PAD] = (1.0 - theta)[:, None] * m_total
+    needs = foot_adhesion_need(rows, wrench)
+    return [Distribution(float(adhesion[k]), wrench[k], needs[k]) if feasible[k]
+            else _distribution(rows, 2, None, math.inf) for k in range(k_count)]
+
+
+def _two_feet_later_stages(ell, e, ub, uv, pad_a, zero_lo, zero_hi, adhesion, stages) -> np.ndarray:
+    """Stages 2 and 3 of `_two_feet`: the f of the least Σ tᵢ, then of the least Σ pᵢ (one per sample)."""
+    k_count = len(e)
+    g_cap = adhesion - e + LEXICOGRAPHIC_TOL * np.maximum(np.abs(adhesion), 1e-3)  # F ≤ F* kept as the LP keeps it
+    # the stage-1 set I at F*: N_1 ≥ ℓ_1, N_2 ≥ ℓ_2, every pad row at ΣN = 2G
+    rhs = 2.0 * pad_a * g_cap[:, None]
+    pad_lo, pad_hi, _ = _interval(ub, uv, rhs)
+    lo = np.maximum.reduce([ell[:, 1] - g_cap, pad_lo, zero_lo])
+    hi = np.minimum.reduce([g_cap - ell[:, 0], pad_hi, zero_hi])
+    mid = 0.5 * (lo + hi)
+    lo, hi = np.where(lo > hi, mid, lo), np.where(lo > hi, mid, hi)  # a point, up to rounding
+    held = pad_a > 0
+    alpha, beta = ub[:, held] / pad_a[held], -uv[:, held] / pad_a[held]
+    l1, l2 = ell[:, :1], ell[:, 1:]
+    e1 = e[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        breaks = [lo[:, None], hi[:, None], -l1 - e1, l2 + e1, _crossings(alpha, beta), -alpha / beta,
+                  (l1 + l2 - alpha) / beta, (l1 - e1 - alpha) / (beta - 1.0), (l2 - e1 - alpha) / (beta + 1.0),
+                  (-2.0 * e1 - alpha) / beta]
+    f = np.hstack(breaks)
+
+    def total_need(f):  # T(f) of `_two_feet`, stage 2
+        gamma = np.maximum(0.0, _max_of_lines(alpha, beta, f)) if alpha.shape[1] else np.zeros_like(f)
+        tau = np.maximum(l1, -e1 - f) + np.maximum(l2, -e1 + f)
+        return np.maximum(0.0, l1 + e1 + f) + np.maximum(0.0, l2 + e1 - f) + np.maximum(0.0, gamma - tau)
+
+    need = total_need(f)
+    t_star, f2 = _argmin_on(need, f, lo, hi)
+    if stages < 3:
+        return f2
+    cap = t_star + LEXICOGRAPHIC_TOL * np.maximum(np.abs(t_star), 1e-3)
+    on_optimum = (need <= cap[:, None]) & np.isfinite(f) & (f >= lo[:, None]) & (f <= hi[:, None])
+    s_lo = np.min(np.where(on_optimum, f, np.inf), axis=1)
+    s_hi = np.max(np.where(on_optimum, f, -np.inf), axis=1)
+    return np.where(np.isfinite(s_lo), np.clip(0.0, s_lo, s_hi), f2) if k_count else f2
+
+
+def _proportional_share(ell, e, f, load, gamma) -> np.ndarray:
+    """θ_1 of stage 4 in `_two_feet`: N_1 / ΣN clipped into the shares that keep stage 2's optimum.
+
+    With τᵢ where foot i's need starts to rise: when γ ≤ τ_1 + τ_2 each pad's gauge share must stay
+    below its τᵢ; otherwise the shares must be at least τᵢ and at most the pad loads (CoP in the pad).
+    """
+    tau1 = np.maximum(ell[:, 0], -e - f)
+    tau2 = np.maximum(ell[:, 1], -e + f)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slack = gamma <= tau1 + tau2
+        lo = np.where(slack, 1.0 - tau2 / gamma, np.maximum(tau1, gamma - load[:, 1]) / gamma)
+        hi = np.where(slack, tau1 / gamma, np.minimum(load[:, 0], gamma - tau2) / gamma)
+        share = load[:, 0] / load.sum(axis=1)
+    lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+    lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)  # equal up to rounding when crossed
+    share = np.where(np.isfinite(share), share, 0.5)
+    return np.where(gamma > 0, np.clip(share, lo, hi), share)
+
+
+def least_adhesions(samples: list[GripSample], rows: ContactRows, free_shear: bool = False,
+                    stages: int = LP_STAGES) -> list[Distribution]:
+    """`least_adhesion` of every sample, fast: two stance feet with the planned shear in closed form
+    (`_two_feet`), everything else (three feet, free shear) by the stacked LP (`least_adhesions_lp`).
+    The tests check both against the per-sample LPs."""
+    out: list[Distribution | None] = [None] * len(samples)
+    two = [k for k, s in enumerate(samples) if len(np.asarray(s.feet_m).reshape(-1, 2)) == 2 and not free_shear]
+    rest = [k for k in range(len(samples)) if k not in set(two)]
+    for k, dist in zip(two, _two_feet([samples[k] for k in two], rows, stages) if two else []):
+        out[k] = dist
+    for k, dist in zip(rest, least_adhesions_lp([samples[k] for k in rest], rows, free_shear, stages) if rest else []):
+        out[k] = dist
+    return out  # type: ignore[return-value]
 
 
 def foot_adhesion_need(rows: ContactRows, wrench: np.ndarray) -> np.ndarray:
@@ -440,9 +809,18 @@ def in_plane_residual(sample: GripSample) -> np.ndarray:
     return total[list(IN_PLANE)]
 
 
+def _in_plane_residuals(wrench: GravitoInertialWrench, contact_forces: np.ndarray, stance: np.ndarray) -> np.ndarray:
+    """`in_plane_residual` of every sample at once (K, 3): F_xy + Σ λ and M_z + Σ p × λ over the stance feet."""
+    lam = np.where(stance[..., None], contact_forces, 0.0)
+    feet = wrench.feet_m[..., :2]
+    moment = np.sum(feet[..., 0] * lam[..., 1] - feet[..., 1] * lam[..., 0], axis=1)
+    return np.column_stack([wrench.force_N[:, :2] + lam.sum(axis=1), wrench.moment_Nm[:, 2] + moment])
+
+
 def _samples(traj: Trajectory, wrench: GravitoInertialWrench, contact_forces: np.ndarray):
+    stance = traj.stance
     for k in range(traj.t.size):
-        legs = np.flatnonzero(traj.stance[k])
+        legs = np.flatnonzero(stance[k])
         yield legs, GripSample(wrench.feet_m[k, legs, :2], contact_forces[k, legs], wrench.force_N[k],
                                wrench.moment_Nm[k])
 
@@ -451,27 +829,27 @@ def analyse_grip(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg
     """Least-adhesion distribution of every sample, for the configured pad and for point feet.
 
     `contact_forces` (K, 3, 2) is the planned in-plane force of the wall on each foot
-    (`TorqueAnalysis.contact_forces`: least Σ τ² for the baseline, the optimiser's λ for the optimum).
+    (`TorqueAnalysis.contact_forces`: least Σ τ² for the baseline and for a resampled optimum).
+    All samples at once (`least_adhesions`); point feet need only the least adhesion (stage 1).
     """
     validate_grip(cfg)
     wrench = gravito_inertial_wrench(robot, traj)
-    rows = contact_rows(cfg)
-    point_rows = contact_rows(cfg.point_feet())
+    stance, samples = zip(*_samples(traj, wrench, contact_forces)) if traj.t.size else ((), ())
+    samples = list(samples)
+    pads = least_adhesions(samples, contact_rows(cfg))
+    points = pads if cfg.pad_size_m == 0.0 else least_adhesions(samples, contact_rows(cfg.point_feet()), stages=1)
     k_count = traj.t.size
     foot_wrench = np.full((k_count, N_LEGS, N_WRENCH), np.nan)
     foot_need = np.full((k_count, N_LEGS), np.nan)
-    least = np.zeros(k_count)
-    point = np.zeros(k_count)
-    residual = np.zeros((k_count, 3))
-    for k, (legs, sample) in enumerate(_samples(traj, wrench, contact_forces)):
-        dist = least_adhesion(sample, rows)
-        least[k] = dist.adhesion_N
+    for k, (legs, dist) in enumerate(zip(stance, pads)):
         foot_wrench[k, legs] = dist.wrench
         foot_need[k, legs] = dist.foot_adhesion_N
-        point[k] = dist.adhesion_N if cfg.pad_size_m == 0.0 else least_adhesion(sample, point_rows).adhesion_N
-        residual[k] = in_plane_residual(sample)
-    return GripAnalysis(config=cfg, traj=traj, wrench=wrench, foot_wrench=foot_wrench, least_adhesion_N=least,
-                        foot_adhesion_N=foot_need, point_feet_adhesion_N=point, in_plane_residual=residual)
+    residual = _in_plane_residuals(wrench, contact_forces, traj.stance)
+    return GripAnalysis(config=cfg, traj=traj, wrench=wrench, foot_wrench=foot_wrench,
+                        least_adhesion_N=np.array([d.adhesion_N for d in pads], dtype=float),
+                        foot_adhesion_N=foot_need,
+                        point_feet_adhesion_N=np.array([d.adhesion_N for d in points], dtype=float),
+                        in_plane_residual=residual)
 
 
 # --- summary.json and report.md --------------------------------------------------------------------------------
