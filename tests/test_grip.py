@@ -380,7 +380,14 @@ def test_robot_at_rest_on_three_symmetric_feet():
     cfg = GripConfig(friction_mu=0.8).point_feet()
     grip = analyse_grip(ROBOT, traj, lam, cfg)
     pull = H * W / (2 * 0.16)
-    np.testing.assert_allclose(grip.foot_wrench[0, :, F_N], [-pull, -pull, 2 * pull], rtol=1e-12)
+    # three point feet are determinate: the three out-of-plane balance rows at the feet Pinocchio places
+    at = grip.wrench.feet_m[0, :, :2]
+    balance = np.array([np.ones(3), at[:, 1], -at[:, 0]])
+    exact = np.linalg.solve(balance, -np.concatenate([grip.wrench.force_N[0], grip.wrench.moment_Nm[0]])[[2, 3, 4]])
+    np.testing.assert_allclose(grip.foot_wrench[0, :, F_N], exact, rtol=1e-12)
+    # the stance IK puts the feet within 1e-12 m of the footholds (test_static_wrench_and_feet_on_the_wall):
+    # over levers of 0.16 m that moves the hand case's forces by up to ~1e-11 of themselves
+    np.testing.assert_allclose(grip.foot_wrench[0, :, F_N], [-pull, -pull, 2 * pull], rtol=1e-11)
     need = np.maximum(0.0, gauge(lam[0]) / cfg.friction_mu - grip.foot_wrench[0, :, F_N])
     np.testing.assert_allclose(grip.foot_adhesion_N[0], need, rtol=REL)
     assert grip.least_adhesion_N[0] == pytest.approx(need.max(), rel=1e-12)

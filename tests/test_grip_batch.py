@@ -1,8 +1,8 @@
 """The fast least-adhesion routes against the per-sample LPs they replace (analysis/grip.py).
 
 `least_adhesion` solves one sample by four lexicographic HiGHS LPs: the reference. The fast routes
-are `least_adhesions` (two stance feet with the planned shear in closed form, `_two_feet`) and
-`least_adhesions_lp` (samples stacked into one sparse LP per stage). Where the LP has a unique
+are `least_adhesions` (with the planned shear, two and three stance feet in closed form) and
+`least_adhesions_lp` (samples stacked into one sparse LP per stage; free shear). Where the LP has a unique
 answer the routes must give it; where it leaves a choice (the split of the pad moments between
 the pads, stage 4) every route must return one of its optima. So each test compares, sample by
 sample, the optimum of every stage — the least adhesion F*, Σ of the feet's needs, Σ of the pulls,
@@ -141,15 +141,29 @@ def test_closed_form_shares_the_pad_moment_by_load_where_the_lp_leaves_it_open(t
     assert not all(_equal_cops(least_adhesion(s, rows)) for s in two_feet)
 
 
-@pytest.mark.parametrize("model", ["default pad", "rectangle", "point feet"])
-def test_stacked_lp_meets_every_stage_on_three_feet(with_transfers, model):
+@pytest.mark.parametrize("model", ["default pad", "rectangle", "high friction", "point feet"])
+def test_closed_form_of_three_feet_meets_every_stage_of_the_lps(with_transfers, model):
+    """Transfer phases: stage 1 a vertex of planes over the pad moment, its minimisers often a segment
+    (an axis-aligned pad facet is flat along it), stages 2–4 along that segment."""
     rows = contact_rows(MODELS[model])
     three = [s for s in with_transfers if len(s.feet_m) == 3]
     assert len(three) >= 10
-    fast = least_adhesions(with_transfers, rows)  # the three-feet samples go to the stacked LP
-    assert_same_optima(fast, [least_adhesion(s, rows) for s in with_transfers])
-    assert_admissible(with_transfers, fast, rows)
-    assert all(math.isfinite(d.adhesion_N) for d, s in zip(fast, with_transfers) if len(s.feet_m) == 3)
+    fast = least_adhesions(three, rows)
+    reference = [least_adhesion(s, rows) for s in three]
+    assert_same_optima(fast, reference)
+    assert_admissible(three, fast, rows)
+    assert all(math.isfinite(d.adhesion_N) for d in fast)  # three feet not in a line hold even as points
+    for got, ref in zip(fast, reference):  # the normal forces: fixed by the stages here too
+        np.testing.assert_allclose(got.wrench[:, F_N], ref.wrench[:, F_N], rtol=1e-8, atol=1e-11)
+
+
+@pytest.mark.parametrize("model", ["default pad", "point feet"])
+def test_stacked_lp_meets_every_stage_on_three_feet(with_transfers, model):
+    rows = contact_rows(MODELS[model])
+    three = [s for s in with_transfers if len(s.feet_m) == 3]
+    stacked = least_adhesions_lp(three, rows)
+    assert_same_optima(stacked, [least_adhesion(s, rows) for s in three])
+    assert_admissible(three, stacked, rows)
 
 
 @pytest.mark.parametrize("model", ["default pad", "point feet"])

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from tripod_opt.analysis.grip import grip_entry
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.checks.diagnose import Diagnosis, diagnose
 from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
@@ -165,14 +166,20 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
                 runs["optimal"] = (prep.gait, optimal.analysis)
             else:
                 status = EXIT_INFEASIBLE
+        log("grip on the wall: least adhesion of every sample, for the [grip] pad and for point feet")
+        grips = {name: grip_entry(prep.robot, gait, analysis, cfg.grip) for name, (gait, analysis) in runs.items()}
+        for name, (_, entry) in grips.items():
+            summary["gaits"][name]["grip"] = entry
         for name, (_, analysis) in runs.items():
             write_trajectory(out / f"trajectory_{name}.npz", analysis)
         log("writing figures")
         from tripod_opt.outputs.animation import write_animation  # plots are a leaf: imported only when drawing
+        from tripod_opt.outputs.grip_figure import write_grip_figures
         from tripod_opt.outputs.plots import write_figures
         from tripod_opt.outputs.simulation_figure import plot_simulation
 
         write_figures(out, prep.robot, runs, cfg.stability.zmp_margin_m)
+        write_grip_figures(out, {name: (runs[name][0], grip) for name, (grip, _) in grips.items()})
         if optimal is not None and optimal.simulations is not None:
             plot_simulation(out / "forward_simulation_open_loop.png", optimal.simulations[0])
             plot_simulation(out / "forward_simulation_restarted.png", optimal.simulations[1])

@@ -62,6 +62,7 @@ variable; here it is taken from the planned motion, see `least_adhesion`).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -70,6 +71,7 @@ import pinocchio as pin
 import scipy.sparse as sp
 from scipy.optimize import linprog
 
+from tripod_opt.analysis.metrics import GaitAnalysis
 from tripod_opt.config import GripConfig, validate_grip
 from tripod_opt.model.robot import N_LEGS, Robot
 from tripod_opt.motion.gait import Gait
@@ -609,16 +611,13 @@ def _two_feet(samples: list[GripSample], rows: ContactRows, stages: int) -> list
     load = np.column_stack([g - f, g + f])  # N_1, N_2 at F*
     m_total = b - f[:, None] * v
     gamma = np.maximum(0.0, np.max(m_total @ groups.pad_u[held].T / a, axis=1, initial=0.0))
-    if stages >= 4:
-        theta = _proportional_share(ell, e, f, load, gamma)
-    else:  # pads in proportion to their loads: within every pad when the total is (stage 1's γ ≤ ΣN)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            theta = np.where(load.sum(axis=1) > 0, load[:, 0] / load.sum(axis=1), 0.5)
+    normal = np.column_stack([-e - f, -e + f])
+    # stages < 4, pads in proportion to their loads: within every pad when the total is (stage 1's γ ≤ ΣN)
+    theta = _pad_shares(gamma, normal, ell, load, stages >= 4)
     wrench = np.zeros((k_count, 2, N_WRENCH))
-    wrench[:, :, F_N] = np.column_stack([-e - f, -e + f])
+    wrench[:, :, F_N] = normal
     wrench[:, :, F_T] = shear
-    wrench[:, 0, M_PAD] = theta[:, None] * m_total
-    wrench[:, 1, M_PAD] = (1.0 - theta)[:, None] * m_total
+    wrench[:, :, M_PAD] = theta[:, :, None] * m_total[:, None, :]
     needs = foot_adhesion_need(rows, wrench)
     return [Distribution(float(adhesion[k]), wrench[k], needs[k]) if feasible[k]
             else _distribution(rows, 2, None, math.inf) for k in range(k_count)]
@@ -650,7 +649,8 @@ def _two_feet_later_stages(ell, e, ub, uv, pad_a, zero_lo, zero_hi, adhesion, st
         tau = np.maximum(l1, -e1 - f) + np.maximum(l2, -e1 + f)
         return np.maximum(0.0, l1 + e1 + f) + np.maximum(0.0, l2 + e1 - f) + np.maximum(0.0, gamma - tau)
 
-    need = total_need(f)
+    with np.errstate(invalid="ignore"):  # ∞ − ∞ at an unbounded end: not a candidate
+        need = total_need(f)
     t_star, f2 = _argmin_on(need, f, lo, hi)
     if stages < 3:
         return f2
@@ -661,35 +661,253 @@ def _two_feet_later_stages(ell, e, ub, uv, pad_a, zero_lo, zero_hi, adhesion, st
     return np.where(np.isfinite(s_lo), np.clip(0.0, s_lo, s_hi), f2) if k_count else f2
 
 
-def _proportional_share(ell, e, f, load, gamma) -> np.ndarray:
-    """θ_1 of stage 4 in `_two_feet`: N_1 / ΣN clipped into the shares that keep stage 2's optimum.
+def _pad_shares(gamma: np.ndarray, normal_N: np.ndarray, ell: np.ndarray, load: np.ndarray,
+                keep_needs: bool) -> np.ndarray:
+    """(K, n) fractions θᵢ of the total pad moment m that pad i takes (Σ θᵢ = 1, split m_i = θᵢ m).
 
-    With τᵢ where foot i's need starts to rise: when γ ≤ τ_1 + τ_2 each pad's gauge share must stay
-    below its τᵢ; otherwise the shares must be at least τᵢ and at most the pad loads (CoP in the pad).
+    Stage 4's choice where the LP leaves one (`_two_feet`): gauge shares aᵢ = θᵢ γ(m) as nearly in
+    proportion to the loads Nᵢ as the stage-2 optimum allows, aᵢ = clip(κ Nᵢ, loᵢ, hiᵢ) with κ such that
+    Σ aᵢ = γ(m). Foot i's need max(0, max(ℓᵢ, aᵢ) − f_ni) is flat until aᵢ reaches τᵢ = max(ℓᵢ, f_ni):
+    with γ ≤ Σ τᵢ the shares stay below their τᵢ; otherwise they are at least τᵢ, at most Nᵢ (the CoP in
+    the pad). With `keep_needs` False (fewer stages): plain proportion to the loads.
     """
-    tau1 = np.maximum(ell[:, 0], -e - f)
-    tau2 = np.maximum(ell[:, 1], -e + f)
+    total = load.sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
-        slack = gamma <= tau1 + tau2
-        lo = np.where(slack, 1.0 - tau2 / gamma, np.maximum(tau1, gamma - load[:, 1]) / gamma)
-        hi = np.where(slack, tau1 / gamma, np.minimum(load[:, 0], gamma - tau2) / gamma)
-        share = load[:, 0] / load.sum(axis=1)
-    lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
-    lo, hi = np.minimum(lo, hi), np.maximum(lo, hi)  # equal up to rounding when crossed
-    share = np.where(np.isfinite(share), share, 0.5)
-    return np.where(gamma > 0, np.clip(share, lo, hi), share)
+        proportional = np.where(total > 0, load / total, 1.0 / load.shape[1])
+    if not keep_needs:
+        return proportional
+    tau = np.maximum(ell, normal_N)
+    excess = (gamma > tau.sum(axis=1))[:, None]
+    lo, hi = np.where(excess, tau, 0.0), np.where(excess, load, tau)
+    hi = np.maximum(lo, hi)  # equal up to rounding when crossed
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kinks = np.where(load[:, None, :] > 0, np.stack([lo, hi], axis=1) / load[:, None, :], 0.0)
+    kinks = np.sort(np.maximum(kinks.reshape(len(load), -1), 0.0), axis=1)  # (K, 2n) kinks of Σ clip(κ N)
+    kinks = np.hstack([np.zeros((len(load), 1)), kinks])
+
+    def filled(kappa):  # Σ clip(κ Nᵢ, loᵢ, hiᵢ) at kappa (K, C)
+        return np.clip(kappa[:, :, None] * load[:, None, :], lo[:, None, :], hi[:, None, :]).sum(axis=2)
+
+    at = filled(kinks)
+    reached = at >= gamma[:, None] - 1e-15 * np.maximum(1.0, gamma[:, None])
+    j = np.clip(np.argmax(reached, axis=1), 1, kinks.shape[1] - 1)
+    rows = np.arange(len(load))
+    k0, k1, s0, s1 = kinks[rows, j - 1], kinks[rows, j], at[rows, j - 1], at[rows, j]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(s1 > s0, k0 + (gamma - s0) * (k1 - k0) / (s1 - s0), k1)
+    kappa = np.where(at[:, -1] < gamma, kinks[:, -1], kappa)  # rounding above Σ hiᵢ
+    shares = np.clip(kappa[:, None] * load, lo, hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = shares / shares.sum(axis=1, keepdims=True)
+    return np.where((gamma[:, None] > 0) & np.isfinite(theta), theta, proportional)
+
+
+def _pins_zero(normals: np.ndarray) -> bool:
+    """Rows u_k·m ≤ 0 leave only m = 0: their normals leave no angular gap of π or more."""
+    if len(normals) == 0:
+        return False
+    angles = np.sort(np.arctan2(normals[:, 1], normals[:, 0]))
+    gaps = np.diff(np.concatenate([angles, [angles[0] + 2 * np.pi]]))
+    return bool(gaps.max() < np.pi - 1e-12)
+
+
+def _three_feet(samples: list[GripSample], rows: ContactRows,
+                stages: int) -> tuple[list[Distribution | None], np.ndarray]:
+    """`least_adhesion` of samples on three stance feet (fixed shear) without an LP solver; and which it left.
+
+    Write f_ni = −e + gᵢ, e = F_z / 3, Σ gᵢ = 0. The moment balance Σ f_ni pᵢ^⊥ + m = −M_xy
+    (p^⊥ = (y, −x)) fixes (g_2, g_3) = V⁻¹ (b − m), V = [(p_2 − p_1)^⊥, (p_3 − p_1)^⊥], b = −M_xy + e Σ pᵢ^⊥:
+    on three feet not in a line the total pad moment m fixes the normal forces. With G = F − e, stage 1
+    is min over m ∈ R² of max(ℓᵢ − gᵢ(m), γ(m) / 3, −e) (the pads share m as in `_two_feet`): a convex
+    piecewise-linear function, least at a vertex where three of its planes meet — all triples are tried.
+    The minimisers are that vertex or, where a plane is flat along an edge (an axis-aligned pad facet
+    and a foot plane, often), a segment of m: stages 2–4 then run along it (`_along_segment`), and the
+    split is `_pad_shares`. Samples whose minimisers are a face, whose feet are in a line, or whose pad
+    rows neither all loosen with the load nor are a point foot's, are returned as None for the LP.
+    """
+    groups = _row_groups(rows)
+    k_count = len(samples)
+    out: list[Distribution | None] = [None] * k_count
+    held = groups.pad_a > 0
+    point = not held.any() and _pins_zero(groups.pad_u)
+    if k_count == 0 or not (held.all() or point):
+        return out, np.ones(k_count, bool)
+    feet = np.array([s.feet_m for s in samples], dtype=float).reshape(k_count, 3, 2)
+    shear = np.array([s.shear_N for s in samples], dtype=float).reshape(k_count, 3, 2)
+    force = np.array([s.force_N for s in samples], dtype=float).reshape(k_count, 3)
+    moment = np.array([s.moment_Nm for s in samples], dtype=float).reshape(k_count, 3)
+    ell = np.maximum(0.0, np.max(shear @ groups.friction_u.T / groups.friction_a, axis=2, initial=0.0))  # (K, 3)
+    e = force[:, 2] / 3.0
+    perp = np.stack([feet[..., 1], -feet[..., 0]], axis=-1)  # pᵢ^⊥
+    b = -moment[:, :2] + e[:, None] * perp.sum(axis=1)
+    v = np.stack([perp[:, 1] - perp[:, 0], perp[:, 2] - perp[:, 0]], axis=-1)  # (K, 2, 2), columns
+    det = v[:, 0, 0] * v[:, 1, 1] - v[:, 0, 1] * v[:, 1, 0]
+    in_line = np.abs(det) < LEVER_TOL_M * np.maximum(np.abs(v).max(axis=(1, 2)), LEVER_TOL_M)
+    det = np.where(in_line, 1.0, det)
+    inv = np.stack([np.stack([v[:, 1, 1], -v[:, 0, 1]], -1), np.stack([-v[:, 1, 0], v[:, 0, 0]], -1)], 1)
+    inv = inv / det[:, None, None]
+    g0_23 = np.einsum("kij,kj->ki", inv, b)  # g_{2,3} at m = 0
+    g0 = np.column_stack([-g0_23.sum(axis=1), g0_23])  # (K, 3)
+    g_m = np.concatenate([inv.sum(axis=1, keepdims=True), -inv], axis=1)  # (K, 3, 2): ∂gᵢ/∂m
+    alpha = ell - g0  # foot planes G ≥ αᵢ + βᵢ·m
+    beta = -g_m
+    if point:
+        m = np.zeros((k_count, 2))
+        g_star = np.maximum(np.max(alpha, axis=1), -e)
+        unique = np.ones(k_count, bool)
+    else:
+        pad_beta = np.broadcast_to(groups.pad_u / (3.0 * groups.pad_a[:, None]), (k_count, len(groups.pad_a), 2))
+        alpha = np.hstack([alpha, np.zeros((k_count, len(groups.pad_a))), -e[:, None]])
+        beta = np.concatenate([beta, pad_beta, np.zeros((k_count, 1, 2))], axis=1)
+        end0, end1, g_star, unique = _lowest_vertex(alpha, beta, adhesion_scale=np.abs(e) + 1e-3)
+        end0, end1 = np.nan_to_num(end0), np.nan_to_num(end1)
+        m = end0
+        if stages >= 2:
+            normal0 = -e[:, None] + g0 + np.einsum("kij,kj->ki", g_m, end0)
+            normal1 = np.einsum("kij,kj->ki", g_m, end1 - end0)
+            s_star = _along_segment(ell, normal0, normal1, groups.pad_u, groups.pad_a, end0, end1 - end0)
+            m = end0 + s_star[:, None] * (end1 - end0)
+    g = g0 + np.einsum("kij,kj->ki", g_m, m)
+    normal = -e[:, None] + g
+    load = g_star[:, None] + g
+    adhesion = g_star + e
+    if point:
+        theta = np.zeros((k_count, 3))
+    else:
+        gamma = np.maximum(0.0, np.max(m @ groups.pad_u.T / groups.pad_a, axis=1))
+        theta = _pad_shares(gamma, normal, ell, load, stages >= 4)
+    wrench = np.zeros((k_count, 3, N_WRENCH))
+    wrench[:, :, F_N] = normal
+    wrench[:, :, F_T] = shear
+    wrench[:, :, M_PAD] = theta[:, :, None] * m[:, None, :]
+    needs = foot_adhesion_need(rows, wrench)
+    solved = unique & ~in_line & np.isfinite(adhesion)
+    for k in np.flatnonzero(solved):
+        out[k] = Distribution(float(adhesion[k]), wrench[k], needs[k])
+    return out, ~solved
+
+
+def _optimal_interval(values: np.ndarray, s: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For a convex piecewise-linear function sampled at candidates s (K, C) that include its breakpoints
+    and the ends [lo, hi]: its minimum and the ends of the set where it stays within LEXICOGRAPHIC_TOL of it
+    (the next stage's domain, as `_lexicographic` keeps it)."""
+    low, _ = _argmin_on(values, s, lo, hi)
+    cap = low + LEXICOGRAPHIC_TOL * np.maximum(np.abs(low), 1e-3)
+    inside = np.isfinite(s) & (s >= lo[:, None]) & (s <= hi[:, None]) & (values <= cap[:, None])
+    return low, np.min(np.where(inside, s, np.inf), axis=1), np.max(np.where(inside, s, -np.inf), axis=1)
+
+
+def _along_segment(ell: np.ndarray, normal0: np.ndarray, normal1: np.ndarray, pad_u: np.ndarray, pad_a: np.ndarray,
+                   m0: np.ndarray, m1: np.ndarray) -> np.ndarray:
+    """Stages 2–4 of `_three_feet` when stage 1's minimisers are a segment m(s) = m0 + s m1, s ∈ [0, 1].
+
+    Along it every quantity is affine in s: the normal forces f_n = normal0 + s normal1 and the pad gauges
+    γ_k = (u_k·m(s)) / a_k. Stage 2 minimises T(s) = Σ cᵢ + max(0, γ − Σ τᵢ) (`_two_feet`), stage 3
+    Σ max(0, −f_ni), stage 4 ‖m(s)‖₁, each a convex piecewise-linear function of s minimised over the
+    previous stage's optimal interval at its breakpoints. Returns s (K,); where stage 4 still leaves an
+    interval, its middle.
+    """
+    k_count = len(ell)
+    zero, one = np.zeros(k_count), np.ones(k_count)
+    q0, q1 = m0 @ pad_u.T / pad_a, m1 @ pad_u.T / pad_a  # γ_k(s) = q0 + q1 s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kinks_f = (ell - normal0) / normal1  # f_ni = ℓᵢ: where cᵢ and τᵢ bend
+        kinks_pull = -normal0 / normal1
+        kinks_gauge = np.hstack([_crossings(q0, q1), -q0 / q1])
+        tau_pieces = []  # Σ τᵢ is a sum of one piece per foot: ℓᵢ (flat) or f_ni (affine)
+        for choice in itertools.product((0, 1), repeat=ell.shape[1]):
+            c = np.array(choice, bool)
+            tau_pieces.append((np.where(c, normal0, ell).sum(axis=1), np.where(c, normal1, 0.0).sum(axis=1)))
+        kinks_excess = np.hstack([(t0[:, None] - q0) / (q1 - t1[:, None]) for t0, t1 in tau_pieces])
+    s = np.hstack([zero[:, None], one[:, None], kinks_f, kinks_gauge, kinks_excess])
+    s = np.where(np.isfinite(s), s, np.nan)
+
+    def at(s):  # the normal forces and gauge at candidates s: (K, C, n), (K, C)
+        f_n = normal0[:, None, :] + s[:, :, None] * normal1[:, None, :]
+        gauge = np.maximum(0.0, np.max(q0[:, None, :] + s[:, :, None] * q1[:, None, :], axis=2))
+        return f_n, gauge
+
+    with np.errstate(invalid="ignore"):
+        f_n, gauge = at(s)
+        need = (np.maximum(0.0, ell[:, None, :] - f_n).sum(axis=2)
+                + np.maximum(0.0, gauge - np.maximum(ell[:, None, :], f_n).sum(axis=2)))
+    _, lo, hi = _optimal_interval(need, s, zero, one)
+    s = np.hstack([lo[:, None], hi[:, None], kinks_pull])
+    with np.errstate(invalid="ignore"):
+        pulls = np.maximum(0.0, -(normal0[:, None, :] + s[:, :, None] * normal1[:, None, :])).sum(axis=2)
+    _, lo, hi = _optimal_interval(pulls, s, lo, hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.hstack([lo[:, None], hi[:, None], -m0 / m1])
+        moments = np.abs(m0[:, None, :] + s[:, :, None] * m1[:, None, :]).sum(axis=2)
+    _, lo, hi = _optimal_interval(moments, s, lo, hi)
+    return np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+
+
+def _lowest_vertex(alpha: np.ndarray, beta: np.ndarray, adhesion_scale: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Minimise max_j (α_j + β_j·m) over m ∈ R² (planes (K, L), (K, L, 2)) by trying every vertex.
+
+    Returns the ends (K, 2) of the minimisers' segment (equal where the minimiser is unique), the
+    minimum (K,), and whether the minimisers are a point or a segment: every vertex within the stages'
+    tolerance of the minimum lies on that segment to FEASIBILITY_TOL (else a face: left to the LP).
+    """
+    k_count, n_planes = alpha.shape
+    i, j, k = (np.array(c) for c in zip(*itertools.combinations(range(n_planes), 3)))
+    r1, r2 = beta[:, i] - beta[:, j], beta[:, i] - beta[:, k]  # (K, T, 2)
+    c1, c2 = alpha[:, j] - alpha[:, i], alpha[:, k] - alpha[:, i]
+    det = r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mx = (c1 * r2[..., 1] - c2 * r1[..., 1]) / det
+        my = (r1[..., 0] * c2 - r2[..., 0] * c1) / det
+    ok = np.abs(det) > 1e-14 * np.maximum(1.0, np.abs(r1).max(axis=-1) * np.abs(r2).max(axis=-1))
+    mx, my = np.where(ok, mx, np.nan), np.where(ok, my, np.nan)
+    value = np.full(mx.shape, -np.inf)
+    with np.errstate(invalid="ignore"):
+        for p in range(n_planes):
+            np.fmax(value, alpha[:, p : p + 1] + beta[:, p : p + 1, 0] * mx + beta[:, p : p + 1, 1] * my, out=value)
+    value = np.where(ok, value, np.inf)
+    best = np.argmin(value, axis=1)
+    rows = np.arange(k_count)
+    low = value[rows, best]
+    near = value <= (low + LEXICOGRAPHIC_TOL * np.maximum(np.abs(low), adhesion_scale))[:, None]
+    # the minimisers' hull: a point or, where a plane of the envelope is flat along it, a segment
+    mx, my = np.where(near, mx, np.nan), np.where(near, my, np.nan)
+    first = np.column_stack([mx[rows, best], my[rows, best]])
+
+    def farthest(p):
+        k = np.nanargmax(np.where(near, np.hypot(mx - p[:, :1], my - p[:, 1:]), -1.0), axis=1)
+        return np.column_stack([mx[rows, k], my[rows, k]])
+
+    end0 = farthest(first)
+    end1 = farthest(end0)
+    along = end1 - end0
+    length = np.hypot(along[:, 0], along[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = np.abs(along[:, :1] * (my - end0[:, 1:]) - along[:, 1:] * (mx - end0[:, :1])) / length[:, None]
+    off = np.where(length[:, None] > FEASIBILITY_TOL, off, 0.0)
+    in_line = np.nanmax(np.where(near, off, 0.0), axis=1) <= FEASIBILITY_TOL
+    point = length <= FEASIBILITY_TOL
+    end1 = np.where(point[:, None], end0, end1)
+    return end0, end1, low, np.isfinite(low) & in_line
 
 
 def least_adhesions(samples: list[GripSample], rows: ContactRows, free_shear: bool = False,
                     stages: int = LP_STAGES) -> list[Distribution]:
-    """`least_adhesion` of every sample, fast: two stance feet with the planned shear in closed form
-    (`_two_feet`), everything else (three feet, free shear) by the stacked LP (`least_adhesions_lp`).
-    The tests check both against the per-sample LPs."""
+    """`least_adhesion` of every sample, fast: with the planned shear, two stance feet in closed form
+    (`_two_feet`) and three where the optimum is a vertex (`_three_feet`); everything else (free shear,
+    feet in a line, a minimiser that is not unique) by the stacked LP (`least_adhesions_lp`). The tests
+    check every route against the per-sample LPs."""
     out: list[Distribution | None] = [None] * len(samples)
-    two = [k for k, s in enumerate(samples) if len(np.asarray(s.feet_m).reshape(-1, 2)) == 2 and not free_shear]
-    rest = [k for k in range(len(samples)) if k not in set(two)]
-    for k, dist in zip(two, _two_feet([samples[k] for k in two], rows, stages) if two else []):
-        out[k] = dist
+    size = [len(np.asarray(s.feet_m).reshape(-1, 2)) for s in samples]
+    if not free_shear:
+        two = [k for k in range(len(samples)) if size[k] == 2]
+        for k, dist in zip(two, _two_feet([samples[k] for k in two], rows, stages) if two else []):
+            out[k] = dist
+        three = [k for k in range(len(samples)) if size[k] == 3]
+        for k, dist in zip(three, _three_feet([samples[k] for k in three], rows, stages)[0]):
+            out[k] = dist
+    rest = [k for k in range(len(samples)) if out[k] is None]
     for k, dist in zip(rest, least_adhesions_lp([samples[k] for k in rest], rows, free_shear, stages) if rest else []):
         out[k] = dist
     return out  # type: ignore[return-value]
@@ -850,6 +1068,16 @@ def analyse_grip(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg
                         foot_adhesion_N=foot_need,
                         point_feet_adhesion_N=np.array([d.adhesion_N for d in points], dtype=float),
                         in_plane_residual=residual)
+
+
+def grip_entry(robot: Robot, gait: Gait, analysis: GaitAnalysis, cfg: GripConfig) -> tuple[GripAnalysis, dict]:
+    """The grip of one analysed gait and its `grip` entry in summary.json (what a run reports per gait).
+
+    The shear is the gait's own in-plane solution, `analysis.torques.contact_forces`, the forces its
+    torques were computed with.
+    """
+    grip = analyse_grip(robot, analysis.traj, analysis.torques.contact_forces, cfg)
+    return grip, grip_summary(gait, grip)
 
 
 # --- summary.json and report.md --------------------------------------------------------------------------------

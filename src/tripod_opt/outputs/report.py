@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from tripod_opt.analysis.grip import grip_markdown
+
 
 def _fmt_list(values, scale=1e3) -> str:
     return " / ".join(f"{v * scale:.2f}" for v in values)
@@ -52,6 +54,9 @@ def report_markdown(summary: dict) -> str:
                 lines.append(f"- {k}: {v['violation']:.3g} {v['unit']}{where}, {v['points']} points{enforced}")
         if g.get("diagnosis"):
             lines += ["", f"`{name}` is infeasible. Diagnosis:", "", "```", g["diagnosis_text"], "```"]
+    grips = {name: g["grip"] for name, g in gaits.items() if g.get("grip")}
+    if grips:
+        lines += ["", grip_markdown(grips).rstrip("\n")]
     if "baseline" in gaits and "optimal" in gaits and "tau_sq_integral_N2m2s" in gaits["optimal"]:
         b, o = gaits["baseline"], gaits["optimal"]
         d_int = 100 * (o["tau_sq_integral_N2m2s"] / b["tau_sq_integral_N2m2s"] - 1)
