@@ -53,7 +53,7 @@ from tripod_opt.ocp.problem import GaitOcp
 
 STRIDE_SPEED = 0.03 / 6.0  # Δy / T: the baseline swing foot's velocity at lift-off
 TOL = 1e-9
-FAMILY_NAMES = {cls.name for cls in CATALOGUE}
+FAMILY_NAMES = {cls.name for cls in CATALOGUE if getattr(ConstraintsConfig(), cls.name)}  # switched on by default
 
 
 @pytest.fixture(scope="module")

@@ -74,7 +74,8 @@ def test_solution_satisfies_every_family_at_the_constraint_points(solved):
         assert check.violation <= EXACT.get(name, 1e-6), (name, check)
     assert checks["zmp_margin"].points == 3 * 16 + 3  # the swing phases' points
     assert checks["stance"].points == 0 and checks["stance"].label == "no rows"
-    assert all(c.enforced for name, c in checks.items())
+    assert all(c.enforced for name, c in checks.items() if name != "grip")  # grip: switched off by default
+    assert not checks["grip"].enforced
 
 
 def test_fine_grid_exact_families_and_measured_dips(solved):

@@ -103,6 +103,7 @@ class ConstraintsConfig:
     torque_limits: bool = True
     periodic: bool = True  # end = start shifted by Δy
     trunk_bounds: bool = True  # trunk pose bounds between the nodes (at the nodes they are simple bounds)
+    grip: bool = False  # feet stay on the wall with the [grip] pad, adhesion and μ (docs/grip.md)
 
 
 @dataclass(frozen=True)

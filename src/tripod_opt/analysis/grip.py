@@ -88,6 +88,7 @@ LEXICOGRAPHIC_TOL = 1e-12  # relative slack on an earlier LP stage's optimum: ro
 FEASIBILITY_TOL = 1e-9  # N, N·m: equality imbalance of a phase-one vertex that still counts as holding
 LEVER_TOL_M = 1e-9  # a lever arm shorter than this is rounding (support lines horizontal to the IK's 1e-14 m)
 BATCH_SAMPLES = 50  # samples per stacked LP (`least_adhesions_lp`)
+ABSURD_WRENCH = 1e12  # N, N·m, m: beyond any meaning here, and near where HiGHS reads a number as infinite
 LP_STAGES = 4  # adhesion, feet's needs, pulls, pad moments (`least_adhesion`)
 
 
@@ -210,7 +211,7 @@ def gravito_inertial_wrench(robot: Robot, traj: Trajectory) -> GravitoInertialWr
         moment[k] = _cross3(data.com[0], force[k]) - rate.angular
         pin.updateFramePlacements(model, data)  # the call above ran the forward kinematics
         feet[k] = [data.oMf[fid].translation for fid in robot.foot_frame_ids]
-    off_wall = float(np.abs(feet[..., 2]).max())
+    off_wall = float(np.abs(feet[..., 2]).max()) if feet.size else 0.0
     if off_wall > FEET_ON_WALL_TOL_M:
         raise ValueError(f"grip: the feet are {off_wall:.3g} m off the wall z = 0; the analysis needs them on it")
     return GravitoInertialWrench(force_N=force, moment_Nm=moment, feet_m=feet)
@@ -1068,6 +1069,31 @@ def analyse_grip(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg
                         foot_adhesion_N=foot_need,
                         point_feet_adhesion_N=np.array([d.adhesion_N for d in points], dtype=float),
                         in_plane_residual=residual)
+
+
+def least_adhesion_to_hold(robot: Robot, traj: Trajectory, contact_forces: np.ndarray, cfg: GripConfig) -> np.ndarray:
+    """(K,) the least adhesion with which the feet can hold each sample: with any shear that balances the
+    in-plane wrench (free shear), the necessary condition the OCP's grip family imposes.
+
+    With the given shear first (`contact_forces`, closed form); only where that needs more than
+    cfg.adhesion_N, again with the shear free (stacked LP). A value ≤ F_adh there is therefore an upper
+    bound of the free-shear least adhesion, exact wherever it exceeds F_adh.
+    """
+    validate_grip(cfg)
+    wrench = gravito_inertial_wrench(robot, traj)
+    samples = [s for _, s in _samples(traj, wrench, contact_forces)]
+    # a motion the verification is asked about may be anything (an IK out of reach gives NaN, a whipped
+    # leg 1e43 N): NaN there, which the verification counts as violated
+    usable = [k for k, s in enumerate(samples)
+              if all(np.all(np.abs(x) < ABSURD_WRENCH) for x in (s.feet_m, s.shear_N, s.force_N, s.moment_Nm))]
+    rows = contact_rows(cfg)
+    least = np.full(len(samples), np.nan)
+    least[usable] = [d.adhesion_N for d in least_adhesions([samples[k] for k in usable], rows, stages=1)]
+    short = np.flatnonzero(least > cfg.adhesion_N)
+    if short.size:
+        free = least_adhesions([samples[k] for k in short], rows, free_shear=True, stages=1)
+        least[short] = np.minimum(least[short], [d.adhesion_N for d in free])
+    return least
 
 
 def grip_entry(robot: Robot, gait: Gait, analysis: GaitAnalysis, cfg: GripConfig) -> tuple[GripAnalysis, dict]:

@@ -33,7 +33,9 @@ Families (docs/optimisation.md has the equations):
 - ``joint_limits``, ``velocity_limits``, ``torque_limits``: URDF limits;
 - ``periodic``: the trunk ends where it started shifted by (0, Δy), with the
   same velocity (joint angles and rates then repeat through the IK);
-- ``trunk_bounds``: trunk x, y − the paper's line, and yaw in their boxes.
+- ``trunk_bounds``: trunk x, y − the paper's line, and yaw in their boxes;
+- ``grip``: the feet stay on the wall with the `[grip]` pad, adhesion and μ (docs/grip.md): the grip
+  analysis's contact rows and out-of-plane balance, with per-foot auxiliary variables (f_n, m).
 """
 
 from __future__ import annotations
@@ -46,10 +48,12 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from tripod_opt.config import Config
+from tripod_opt.analysis.grip import OUT_OF_PLANE, contact_rows, least_adhesion_to_hold, wrench_balance_rows
+from tripod_opt.config import Config, GripConfig
 from tripod_opt.model.kinematics import fk_core, foot_rates_core, hip_to_foot_core, reach_bounds_m
 from tripod_opt.model.robot import BASE_DOF, GRAVITY_W, Robot, joint_rows
 from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.trajectory import Trajectory
 from tripod_opt.ocp.points import Points
 
 POSITION_SCALE_M = 0.01
@@ -71,6 +75,7 @@ class ConstraintBlock:
     time_s: np.ndarray  # (n,)
     scale: np.ndarray  # (n,) physical unit of one scaled row
     per_point: int = 1  # rows per point, consecutive (row r of point k is row k·per_point + r)
+    hard: bool = False  # physics inside a family that may be relaxed (an equilibrium): the diagnosis keeps it
 
     @property
     def size(self) -> int:
@@ -88,7 +93,7 @@ class ConstraintBlock:
 
 
 def make_block(family: str, label: str, pts: Points, cols: np.ndarray, expr_rows, lower, upper,
-               scale) -> ConstraintBlock:
+               scale, hard: bool = False) -> ConstraintBlock:
     """Rows `expr_rows` (r, len(cols)) flattened point by point; bounds and scales per row of a point or per row."""
     r = int(expr_rows.shape[0])
     n = r * len(cols)
@@ -98,7 +103,25 @@ def make_block(family: str, label: str, pts: Points, cols: np.ndarray, expr_rows
         return np.tile(value, len(cols)) if value.size == r and r > 1 else np.broadcast_to(value, n).copy()
 
     return ConstraintBlock(family, label, ca.vec(expr_rows), per_row(lower), per_row(upper),
-                           np.repeat(pts.phase[cols], r), np.repeat(pts.t[cols], r), per_row(scale), r)
+                           np.repeat(pts.phase[cols], r), np.repeat(pts.t[cols], r), per_row(scale), r, hard)
+
+
+@dataclass(frozen=True)
+class Auxiliary:
+    """Per-point decision variables a family needs besides the motion and the contact forces.
+
+    `rows` variables at each point of `cols`; the OCP stores them scaled (physical = scale × stored)
+    with bounds and start values in physical units, and hands them to the family's `blocks` as
+    `pts.aux[name]`, a physical (rows, M) matrix with zero columns outside `cols`.
+    """
+
+    name: str  # unique over the enabled families
+    rows: int
+    cols: np.ndarray  # (n,) point indices
+    scale: tuple[float, ...]  # per row
+    lower: float = -np.inf
+    upper: float = np.inf
+    init: float | np.ndarray = 0.0  # or (rows, n) start values
 
 
 @dataclass(frozen=True)
@@ -164,6 +187,10 @@ class ConstraintFamily:
         return []
 
     def boxes(self) -> list[Box]:
+        return []
+
+    def auxiliaries(self, pts: Points) -> list[Auxiliary]:
+        """Per-point variables this family's rows need (none by default); on numeric points they are absent."""
         return []
 
     def exact(self) -> ConstraintFamily:
@@ -436,8 +463,96 @@ class TrunkBounds(ConstraintFamily):
                     (None, self._paper_y, None))]
 
 
+@dataclass(frozen=True)
+class Grip(ConstraintFamily):
+    """The feet stay on the wall with the `[grip]` pad, adhesion and μ (docs/grip.md).
+
+    Per stance foot and point, the out-of-plane part of its wall wrench (f_n, m_x, m_y) is an auxiliary
+    variable; its shear is the OCP's contact force λ. The rows are exactly those of the grip analysis:
+
+    - `contact_rows` of every stance foot, u·x ≤ a (f_n + F_adh), each divided by its a > 0 so that it
+      reads u·x / a − f_n ≤ F_adh in N (its value is the adhesion that row needs: the elastic
+      diagnosis's slack is the adhesion missing). Rows with a = 0 (a pad of size zero: m = 0) stay
+      in N·m.
+    - the out-of-plane balance, rows F_z, M_x, M_y of `wrench_balance_rows` plus the gravito-inertial
+      wrench, which for this robot is (0, −h F_y, h F_x) with F_xy = −Σλ (every body at the height h,
+      z a principal axis: analysis/grip.py, checked against Pinocchio there; the dynamics rows give
+      F_xy = −Σλ). Linear in the contact variables. An equilibrium, not a requirement: `hard` rows,
+      never relaxed by the diagnosis.
+
+    On numeric points (the fine-grid verification) there are no auxiliary variables: one row per point,
+    the least adhesion that holds it (`analysis.grip.least_adhesion_to_hold`: shear free, through the
+    LP) ≤ F_adh, in N.
+    """
+
+    robot: Robot
+    grip: GripConfig
+
+    name: ClassVar[str] = "grip"
+    unit: ClassVar[str] = "N"
+
+    @classmethod
+    def from_config(cls, cfg: Config, robot: Robot, gait: Gait) -> Grip:
+        return cls(robot, cfg.grip)
+
+    @staticmethod
+    def _aux_name(leg: int) -> str:
+        return f"grip_foot{leg}"
+
+    def auxiliaries(self, pts: Points) -> list[Auxiliary]:
+        """(f_n, m_x, m_y) of each foot where it stands, starting from the robot at rest: no normal force and
+        the moment h W about x (docs/grip.md) shared by the pads, Σ m_x = −h W."""
+        weight, h = self.robot.weight_N, self.robot.body_height_m
+        moment_scale = weight * (self.grip.pad_size_m or h)
+        out = []
+        for leg in (1, 2, 3):
+            cols = np.flatnonzero(pts.swing_leg != leg)
+            feet_on_wall = np.where(pts.swing_leg[cols] > 0, 2.0, 3.0)
+            init = np.zeros((3, cols.size))
+            init[1] = -h * weight / feet_on_wall if self.grip.pad_size_m > 0 else 0.0
+            out.append(Auxiliary(self._aux_name(leg), 3, cols, (weight, moment_scale, moment_scale), init=init))
+        return out
+
+    def blocks(self, pts: Points) -> list[ConstraintBlock]:
+        if self._aux_name(1) not in pts.aux:
+            return [self._numeric_block(pts)]
+        rows = contact_rows(self.grip)
+        held = rows.adhesion > 0
+        weight, h = self.robot.weight_N, self.robot.body_height_m
+        blocks = []
+        for phase in np.unique(pts.phase):
+            cols = pts.cols(int(phase))
+            legs = [leg for leg in (1, 2, 3) if leg != pts.swing_leg[cols[0]]]
+            wrenches = [ca.vertcat(pts.aux[self._aux_name(leg)][0, cols], pts.forces[2 * leg - 2 : 2 * leg, cols],
+                                   pts.aux[self._aux_name(leg)][1:, cols]) for leg in legs]
+            need = ca.vertcat(*[ca.DM(rows.wrench[held] / rows.adhesion[held][:, None]) @ w for w in wrenches])
+            where = f"feet {', '.join(map(str, legs))}"
+            blocks.append(make_block(self.name, f"{where}: adhesion each contact row needs ≤ F_adh", pts, cols, need,
+                                     -np.inf, self.grip.adhesion_N, weight))
+            if not held.all():
+                pinned = ca.vertcat(*[ca.DM(rows.wrench[~held]) @ w for w in wrenches])
+                blocks.append(make_block(self.name, f"{where}: pad moment of a pad of size zero (N·m) ≤ 0", pts, cols,
+                                         pinned, -np.inf, 0.0, weight * h))
+            feet = pts.footholds[cols[0], [leg - 1 for leg in legs]]
+            balance = ca.DM(wrench_balance_rows(feet)[list(OUT_OF_PLANE)]) @ ca.vertcat(*wrenches)
+            shear = sum(pts.forces[2 * leg - 2 : 2 * leg, cols] for leg in legs)  # Σλ = −F_xy
+            balance = balance + ca.vertcat(ca.DM.zeros(1, cols.size), h * shear[1, :], -h * shear[0, :])
+            blocks.append(make_block(self.name, f"{where}: out-of-plane balance F_z, M_x, M_y", pts, cols, balance,
+                                     0.0, 0.0, np.array([weight, weight * h, weight * h]), hard=True))
+        return blocks
+
+    def _numeric_block(self, pts: Points) -> ConstraintBlock:
+        traj = Trajectory(t=pts.t, q=np.array(pts.q).T, v=np.array(pts.v).T, a=np.array(pts.a).T, phase=pts.phase,
+                          swing_leg=pts.swing_leg, footholds=pts.footholds)
+        forces = np.array(pts.forces).T.reshape(pts.size, 3, 2)
+        least = least_adhesion_to_hold(self.robot, traj, forces, self.grip)
+        cols = np.arange(pts.size)
+        return make_block(self.name, "least adhesion that holds the point (LP over the foot wrenches) ≤ F_adh", pts,
+                          cols, ca.DM(least[None, :]), -np.inf, self.grip.adhesion_N, self.robot.weight_N)
+
+
 CATALOGUE: tuple[type[ConstraintFamily], ...] = (
-    Dynamics, Stance, Swing, Zmp, Reach, JointLimits, VelocityLimits, TorqueLimits, Periodic, TrunkBounds,
+    Dynamics, Stance, Swing, Zmp, Reach, JointLimits, VelocityLimits, TorqueLimits, Periodic, TrunkBounds, Grip,
 )
 
 

@@ -8,7 +8,8 @@ never know which: they build rows from these fields with CasADi operations.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -46,6 +47,9 @@ class Points:
     tau_full: Matrix  # (9, M): rnea − Σ Jᵀλ; rows 3… are the joint torques [N·m]
     forces: Matrix  # (6, M): (x, y) force of the wall on feet 1–3 [N], zero rows for a swinging foot
     ends: TrunkEnds
+    # per-point decision variables that families declared (`ConstraintFamily.auxiliaries`), by name, physical
+    # (rows, M) with zero columns where a variable is not defined; empty on numeric points (verification)
+    aux: Mapping[str, Matrix] = field(default_factory=dict)
 
     @property
     def size(self) -> int:

@@ -24,6 +24,7 @@ objective is divided by its value at the warm start.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -207,7 +208,7 @@ class GaitOcp:
         self.guess = self._initial_guess(start)
         variables, rows = Variables(), Rows()
         self.channels = self._add_channels(variables)
-        self.points = self._add_points(variables)
+        self.points = self._add_auxiliaries(variables, self._add_points(variables))
         self.blocks = self._add_constraints(variables, rows)
         objective = self._add_objective(variables, rows)
         self._finish(variables, rows, objective)
@@ -312,6 +313,20 @@ class GaitOcp:
             ends=TrunkEnds(ends[0][:, 0], ends[1][:, 0], ends[0][:, 1], ends[1][:, 1]),
         )
 
+    def _add_auxiliaries(self, variables: Variables, pts: Points) -> Points:
+        """The per-point variables the enabled families declare (`ConstraintFamily.auxiliaries`), as `pts.aux`."""
+        aux = {}
+        for family in self.enabled:
+            for a in family.auxiliaries(pts):
+                if a.name in aux:
+                    raise ValueError(f"auxiliary variables {a.name!r} declared twice")
+                scale = np.asarray(a.scale, dtype=float)[:, None]
+                sym = variables.add(a.name, (a.rows, a.cols.size), a.lower / scale, a.upper / scale, a.init / scale)
+                spread = np.zeros((a.cols.size, pts.size))
+                spread[np.arange(a.cols.size), a.cols] = 1.0
+                aux[a.name] = ca.diag(ca.DM(scale.ravel())) @ sym @ sparse_dm(spread)
+        return dataclasses.replace(pts, aux=aux) if aux else pts
+
     def node_variable_mask(self) -> np.ndarray:
         """(M, 9) bool: the coordinate is a channel's node variable at the point (its bound is a simple bound)."""
         mask = np.zeros((self.grid.size, 9), dtype=bool)
@@ -334,7 +349,7 @@ class GaitOcp:
                 blocks.append(block)
                 row = block.expr / ca.DM(block.scale)
                 lo, hi = block.lower / block.scale, block.upper / block.scale
-                if self.relaxation is None or family.hard:
+                if self.relaxation is None or family.hard or block.hard:
                     rows.add(row, lo, hi)
                 else:
                     self.relaxation.relax(block, row, lo, hi, variables, rows)
