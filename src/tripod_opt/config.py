@@ -150,6 +150,9 @@ class GripConfig:
     polygon_facets: int = 16
     """Facets n of the inscribed polygons replacing the friction disc and a circular pad (conservative by at
     most the factor cos(π/n)); a multiple of 4 puts facet normals on ±x and ±y."""
+    ocp_buffer_N: float = 1e-3
+    """The OCP's grip family asks this much less than F_adh at its constraint points [N], so that the grip
+    holds between them too (as `ocp.zmp_buffer_m` does for the ZMP); the verification checks F_adh itself."""
 
     @property
     def pad_size_m(self) -> float:
@@ -326,6 +329,8 @@ def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
             f"must be > 0, got {cfg.friction_mu}")
     require(cfg.polygon_facets >= 4 and cfg.polygon_facets % 4 == 0, "polygon_facets",
             f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
+    require(math.isfinite(cfg.ocp_buffer_N) and cfg.ocp_buffer_N >= 0, "ocp_buffer_N",
+            f"must be >= 0, got {cfg.ocp_buffer_N}")
 
 
 def parse_config(table: dict, source: str = "") -> Config:

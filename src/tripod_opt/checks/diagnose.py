@@ -64,6 +64,7 @@ class Shortfall:
     time_s: float  # when the largest slack occurs
     label: str
     zmp_shortfall_m: float | None = None  # ZMP only: required margin − smallest margin at the constraint points
+    unit: str = ""  # of max_slack: the family's (e.g. N for grip, the adhesion missing)
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,7 @@ class Diagnosis:
             extra = f", ZMP margin short by {s.zmp_shortfall_m * 1e3:.2f} mm" if s.zmp_shortfall_m is not None else ""
             lines.append(
                 f"  {s.family} in phase {s.phase} (swing leg {s.swing_leg or 'none'}): {s.rows} rows, "
-                f"worst {s.max_slack:.4g} at t = {s.time_s:.3f} s ({s.label}){extra}"
+                f"worst {s.max_slack:.4g}{' ' + s.unit if s.unit else ''} at t = {s.time_s:.3f} s ({s.label}){extra}"
             )
         return "\n".join(lines)
 
@@ -114,6 +115,7 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
                       catalogue=tuple(type(f) for f in ocp.families))
     result = elastic.solve()
     found: dict[tuple[str, int], Shortfall] = {}
+    units = {f.name: f.unit for f in ocp.families}
     values = dict(zip((id(b) for b in elastic.blocks), elastic.block_values(result.x)))
     slack_values = elastic.values(result.x, [s for _, _, s in relaxation.slacks]) if relaxation.slacks else []
     for (block, phases, _), slack in zip(relaxation.slacks, slack_values):
@@ -125,7 +127,7 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
             k = int(np.argmax(np.where(block.phase == phase, excess, -np.inf)))
             key = (block.family, int(phase))
             entry = Shortfall(block.family, int(phase), ocp.gait.phases[int(phase)].swing_leg, int(rows.sum()),
-                              float(excess[k]), float(block.time_s[k]), block.label)
+                              float(excess[k]), float(block.time_s[k]), block.label, unit=units.get(block.family, ""))
             old = found.get(key)
             if old is None or entry.max_slack > old.max_slack:
                 found[key] = entry

@@ -480,20 +480,25 @@ class Grip(ConstraintFamily):
       F_xy = −Σλ). Linear in the contact variables. An equilibrium, not a requirement: `hard` rows,
       never relaxed by the diagnosis.
 
-    On numeric points (the fine-grid verification) there are no auxiliary variables: one row per point,
-    the least adhesion that holds it (`analysis.grip.least_adhesion_to_hold`: shear free, through the
-    LP) ≤ F_adh, in N.
+    At the constraint points the adhesion asked is F_adh − `buffer_N`, so that the grip holds between
+    them (`exact()` has no buffer). On numeric points (the fine-grid verification) there are no auxiliary
+    variables: one row per point, the least adhesion that holds it (`analysis.grip.least_adhesion_to_hold`:
+    shear free, through the LP) ≤ F_adh, in N.
     """
 
     robot: Robot
     grip: GripConfig
+    buffer_N: float = 0.0  # F_adh − buffer at the constraint points, so that the grip holds between them
 
     name: ClassVar[str] = "grip"
     unit: ClassVar[str] = "N"
 
     @classmethod
     def from_config(cls, cfg: Config, robot: Robot, gait: Gait) -> Grip:
-        return cls(robot, cfg.grip)
+        return cls(robot, cfg.grip, cfg.grip.ocp_buffer_N)
+
+    def exact(self) -> Grip:
+        return dataclasses.replace(self, buffer_N=0.0)
 
     @staticmethod
     def _aux_name(leg: int) -> str:
@@ -528,7 +533,7 @@ class Grip(ConstraintFamily):
             need = ca.vertcat(*[ca.DM(rows.wrench[held] / rows.adhesion[held][:, None]) @ w for w in wrenches])
             where = f"feet {', '.join(map(str, legs))}"
             blocks.append(make_block(self.name, f"{where}: adhesion each contact row needs ≤ F_adh", pts, cols, need,
-                                     -np.inf, self.grip.adhesion_N, weight))
+                                     -np.inf, self.grip.adhesion_N - self.buffer_N, weight))
             if not held.all():
                 pinned = ca.vertcat(*[ca.DM(rows.wrench[~held]) @ w for w in wrenches])
                 blocks.append(make_block(self.name, f"{where}: pad moment of a pad of size zero (N·m) ≤ 0", pts, cols,
