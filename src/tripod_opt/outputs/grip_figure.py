@@ -59,8 +59,8 @@ def _pull_panel(ax: Axes, ordered) -> None:
                 k = int(np.nanargmax(pull))
                 ax.plot(t[k], pull[k], "o", color=LEG_COLOURS[i], ms=5, mfc="white" if g else LEG_COLOURS[i])
                 ax.annotate(f"{name}, foot {i + 1}: peak {pull[k]:.2f} N ({_phase_name(gait, grip, k)})",
-                            (t[k], pull[k]), textcoords="offset points", xytext=(-6, 6 + 11 * g), ha="right",
-                            fontsize=7, color=LEG_COLOURS[i])
+                            (t[k], pull[k]), textcoords="offset points", xytext=(-6, 6 + 16 * g), ha="right",
+                            fontsize=7, color=LEG_COLOURS[i])  # gaits 16 pt apart: their peaks are close
     ax.axhline(0, color="0.4", lw=0.8)
     ax.margins(y=0.25)
     ax.set_ylabel("pull −f_n [N]")
@@ -76,8 +76,10 @@ def _adhesion_panel(ax: Axes, ordered) -> None:
                 lw=1.6, label=f"{name}: least F_adh, {grip.config.describe_pad()}")
         k = int(np.argmax(np.where(np.isfinite(least), least, -np.inf)))
         ax.plot(t[k], least[k], "v", color=gait_colour(name, g), ms=7)
+        late = t[k] > t[0] + 0.7 * (t[-1] - t[0])  # near the right edge: the label goes to the left of the peak
         ax.annotate(f"{least[k]:.2f} N at {t[k]:.2f} s ({_phase_name(gait, grip, k)})", (t[k], least[k]),
-                    textcoords="offset points", xytext=(6, -12 - 12 * g), fontsize=7.5, color=gait_colour(name, g))
+                    textcoords="offset points", xytext=(-6 if late else 6, -12 - 12 * g),
+                    ha="right" if late else "left", fontsize=7.5, color=gait_colour(name, g))
         bad = ~np.isfinite(grip.point_feet_adhesion_N)
         top = 1.0 - 0.06 * g
         ax.fill_between(t, top - 0.05, top, where=bad, transform=ax.get_xaxis_transform(), color=POINT_FEET_COLOUR,
