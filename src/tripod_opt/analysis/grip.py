@@ -55,9 +55,15 @@ Conventions (all SI, wall frame W)
   rectangle's rows are exact.
 
 Everything downstream of `contact_rows` and `wrench_balance_rows` is linear in
-the per-foot wrenches for a given F_adh, so the optimiser can reuse exactly
-these rows as a constraint family (there the in-plane shear is a decision
-variable; here it is taken from the planned motion, see `least_adhesion`).
+the per-foot wrenches for a given F_adh, so the optimiser reuses exactly these
+rows as its `grip` constraint family (ocp/constraints.py; there the in-plane
+shear is a decision variable; here it is taken from the planned motion, see
+`least_adhesion`).
+
+`least_adhesion` solves one sample by lexicographic LPs: the reference.
+`analyse_grip` solves every sample at once with the same optima
+(`least_adhesions`: closed forms on two and three stance feet, stacked sparse
+LPs otherwise; docs/grip.md "Every sample at once").
 """
 
 from __future__ import annotations
@@ -624,8 +630,13 @@ def _two_feet(samples: list[GripSample], rows: ContactRows, stages: int) -> list
             else _distribution(rows, 2, None, math.inf) for k in range(k_count)]
 
 
-def _two_feet_later_stages(ell, e, ub, uv, pad_a, zero_lo, zero_hi, adhesion, stages) -> np.ndarray:
-    """Stages 2 and 3 of `_two_feet`: the f of the least Σ tᵢ, then of the least Σ pᵢ (one per sample)."""
+def _two_feet_later_stages(ell: np.ndarray, e: np.ndarray, ub: np.ndarray, uv: np.ndarray, pad_a: np.ndarray,
+                           zero_lo: np.ndarray, zero_hi: np.ndarray, adhesion: np.ndarray, stages: int) -> np.ndarray:
+    """Stages 2 and 3 of `_two_feet`: the f of the least Σ tᵢ, then of the least Σ pᵢ (one per sample).
+
+    ell (K, 2) the pad loads' lower bounds, e (K,) F_z / 2, ub and uv (K, np) u_k·b and u_k·v of the pad rows
+    with their a_k (np,), [zero_lo, zero_hi] the f allowed by the rows with a_k = 0, adhesion (K,) stage 1's F*.
+    """
     k_count = len(e)
     g_cap = adhesion - e + LEXICOGRAPHIC_TOL * np.maximum(np.abs(adhesion), 1e-3)  # F ≤ F* kept as the LP keeps it
     # the stage-1 set I at F*: N_1 ≥ ℓ_1, N_2 ≥ ℓ_2, every pad row at ΣN = 2G
