@@ -1,5 +1,5 @@
 // Exact second derivatives of RNEA for tripod_opt, behind a C ABI for ctypes
-// (src/tripod_opt/rnea_second_order.py): pin 4.1's Python bindings lack
+// (src/tripod_opt/model/native.py): pin 4.1's Python bindings lack
 // ComputeRNEASecondOrderDerivatives, the C++ library has it.
 //
 // The model arrives as Pinocchio's own text serialisation (pin.Model.saveToString),
@@ -9,12 +9,21 @@
 // i.e. the tensor's indices in the order Pinocchio names them; which index is which
 // variable is decided (and tested) on the Python side.
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "pinocchio/algorithm/crba.hpp"
 #include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/kinematics.hpp"
+#include "pinocchio/algorithm/jacobian.hpp"
+#include "pinocchio/algorithm/rnea.hpp"
+#include "pinocchio/algorithm/rnea-derivatives.hpp"
 #include "pinocchio/algorithm/rnea-second-order-derivatives.hpp"
 #include "pinocchio/serialization.hpp"
 
@@ -27,6 +36,70 @@ namespace
     std::vector<pinocchio::FrameIndex> frames;
     pinocchio::Data::Matrix6x frame_jacobian;
   };
+
+  // One worker's scratch space: Pinocchio's Data is not shared between threads.
+  struct Worker
+  {
+    explicit Worker(const pinocchio::Model & model)
+    : data(model)
+    , frame_jacobian(pinocchio::Data::Matrix6x::Zero(6, model.nv))
+    {
+    }
+    pinocchio::Data data;
+    pinocchio::Data::Matrix6x frame_jacobian;
+  };
+
+  using ConstVec = Eigen::Map<const Eigen::VectorXd>;
+  using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
+  using RowMajorX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+  void frame_jacobians(const Handle & h, Worker & w, Eigen::Index p, double * out)
+  {
+    const Eigen::Index nv = h.model.nv, n_frames = static_cast<Eigen::Index>(h.frames.size());
+    for (Eigen::Index f = 0; f < n_frames; ++f)
+    {
+      w.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
+      pinocchio::getFrameJacobian(h.model, w.data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+      Eigen::Map<RowMajor6x>(out + (p * n_frames + f) * 6 * nv, 6, nv) = w.frame_jacobian;
+    }
+  }
+
+  // Run body(worker, first, last) over [0, m) split into `threads` contiguous chunks (1: this thread only).
+  template<typename Body>
+  void parallel(const Handle & h, int m, int threads, Body body)
+  {
+    threads = std::max(1, std::min(threads, m));
+    std::vector<Worker> workers;
+    workers.reserve(static_cast<std::size_t>(threads));
+    for (int t = 0; t < threads; ++t)
+      workers.emplace_back(h.model);
+    std::vector<std::thread> pool;
+    std::vector<std::exception_ptr> failures(static_cast<std::size_t>(threads));
+    const int chunk = (m + threads - 1) / threads;
+    for (int t = 0; t < threads; ++t)
+    {
+      const int first = t * chunk, last = std::min(m, first + chunk);
+      auto run = [&, t, first, last]() {
+        try
+        {
+          body(workers[static_cast<std::size_t>(t)], first, last);
+        }
+        catch (...)
+        {
+          failures[static_cast<std::size_t>(t)] = std::current_exception();
+        }
+      };
+      if (t + 1 == threads)
+        run();
+      else
+        pool.emplace_back(run);
+    }
+    for (auto & thread : pool)
+      thread.join();
+    for (auto & failure : failures)
+      if (failure)
+        std::rethrow_exception(failure);
+  }
 
   void set_error(char * error, int size, const char * message)
   {
@@ -44,6 +117,70 @@ namespace
       for (Eigen::Index j = 0; j < n; ++j)
         for (Eigen::Index k = 0; k < n; ++k)
           out[(i * n + j) * n + k] = tensor(i, j, k);
+  }
+} // namespace
+
+namespace
+{
+  // Σ_k w_k ∂²c_k/∂q_a∂q_b and Σ_k w_k ∂²c_k/∂q_a∂f_(i,c) of the contact term c(q, f) = Σ_i J_i(q)ᵀ f_i
+  // (J_i the (x, y) rows of foot i's LOCAL_WORLD_ALIGNED Jacobian, f_i its world (x, y) force), from the
+  // feet's 6×nv Jacobians (rows 0–2 linear, 3–5 angular) of one point (row-major in `jac`).
+  // For a chain with joint indices increasing outwards and Euclidean coordinates (v = q̇), the point
+  // derivatives are ∂²p/∂q_a∂q_b = ω_min(a,b) × J_max(a,b) and ∂³p/∂q_a∂q_b∂q_c = ω_s1 × (ω_s2 × J_s3) with
+  // (s1 ≤ s2 ≤ s3) = sorted(a, b, c) (src/tripod_opt/model/native.py has the derivation), so
+  // ∂²c_k/∂q_a∂q_b = Σ_i (f_i × ω_s1)·(ω_s2 × J_s3), s = sorted(k, a, b), and ∂²c_k/∂q_a∂f_ic = (ω_min × J_max)_c.
+  void weighted_contact(const double * jac, const double * f, const double * w, Eigen::Index nv, int n_feet,
+                        double * out_qq, double * out_qf)
+  {
+    using V3 = Eigen::Vector3d;
+    auto lin = [&](int i, Eigen::Index col) { return V3(jac[(i * 6 + 0) * nv + col], jac[(i * 6 + 1) * nv + col],
+                                                        jac[(i * 6 + 2) * nv + col]); };
+    auto ang = [&](int i, Eigen::Index col) { return V3(jac[(i * 6 + 3) * nv + col], jac[(i * 6 + 4) * nv + col],
+                                                        jac[(i * 6 + 5) * nv + col]); };
+    std::fill(out_qq, out_qq + nv * nv, 0.0);
+    std::fill(out_qf, out_qf + nv * 2 * n_feet, 0.0);
+    thread_local std::vector<V3> turned, inner; // f_i × ω_x; ω_y × J_z (y ≤ z)
+    thread_local std::vector<Eigen::Index> active;
+    turned.resize(static_cast<std::size_t>(nv));
+    inner.resize(static_cast<std::size_t>(nv * nv));
+    for (int i = 0; i < n_feet; ++i)
+    {
+      // A joint that does not support foot i has a zero Jacobian column, and every product above that
+      // holds it is zero: only the supporting joints (the base's and the leg's, 5 of 9) are summed over.
+      active.clear();
+      for (Eigen::Index x = 0; x < nv; ++x)
+        if (lin(i, x).squaredNorm() + ang(i, x).squaredNorm() > 0.0)
+          active.push_back(x);
+      const V3 force(f[2 * i], f[2 * i + 1], 0.0);
+      for (const Eigen::Index x : active)
+        turned[static_cast<std::size_t>(x)] = force.cross(ang(i, x));
+      for (std::size_t iy = 0; iy < active.size(); ++iy)
+        for (std::size_t iz = iy; iz < active.size(); ++iz)
+          inner[static_cast<std::size_t>(active[iy] * nv + active[iz])] = ang(i, active[iy]).cross(lin(i, active[iz]));
+      auto term = [&](Eigen::Index k, Eigen::Index a, Eigen::Index b) { // a ≤ b; (s1 ≤ s2 ≤ s3) = sorted(k, a, b)
+        const Eigen::Index s1 = std::min(k, a), s3 = std::max(k, b), s2 = k + a + b - s1 - s3;
+        return turned[static_cast<std::size_t>(s1)].dot(inner[static_cast<std::size_t>(s2 * nv + s3)]);
+      };
+      for (std::size_t ia = 0; ia < active.size(); ++ia)
+        for (std::size_t ib = ia; ib < active.size(); ++ib)
+        {
+          const Eigen::Index a = active[ia], b = active[ib];
+          double sum = 0.0;
+          for (const Eigen::Index k : active)
+            sum += w[k] * term(k, a, b);
+          out_qq[a * nv + b] += sum;
+          if (a != b)
+            out_qq[b * nv + a] += sum;
+        }
+      for (const Eigen::Index a : active)
+        for (int c = 0; c < 2; ++c)
+        {
+          double sum = 0.0;
+          for (const Eigen::Index k : active)
+            sum += w[k] * inner[static_cast<std::size_t>(std::min(k, a) * nv + std::max(k, a))](c);
+          out_qf[a * 2 * n_feet + 2 * i + c] = sum;
+        }
+    }
   }
 } // namespace
 
@@ -145,6 +282,275 @@ __attribute__((visibility("default"))) int rnea2_evaluate(
         Eigen::Map<RowMajor6x>(frame_jacobians + (p * n_frames + f) * 6 * nv, 6, nv) = h.frame_jacobian;
       }
     }
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points: τ = rnea(q, v, a) (m, nv); ∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a (m, nv, nv), row-major [p][i][j] =
+// ∂τ_i/∂x_j, M symmetric (both triangles); and the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv).
+// The points are split over `threads` threads. Returns 0, or 1 with the reason in `error`.
+__attribute__((visibility("default"))) int rnea2_first_order(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  double * tau,
+  double * dtau_dq,
+  double * dtau_dv,
+  double * mass,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv), ap(a + p * nv, nv);
+        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) = pinocchio::rnea(h.model, w.data, qp, vp, ap);
+        w.data.dtau_dq.setZero();
+        w.data.dtau_dv.setZero();
+        w.data.M.setZero();
+        pinocchio::computeRNEADerivatives(h.model, w.data, qp, vp, ap);
+        w.data.M.triangularView<Eigen::StrictlyLower>() = w.data.M.transpose().triangularView<Eigen::StrictlyLower>();
+        Eigen::Map<RowMajorX>(dtau_dq + p * nv * nv, nv, nv) = w.data.dtau_dq;
+        Eigen::Map<RowMajorX>(dtau_dv + p * nv * nv, nv, nv) = w.data.dtau_dv;
+        Eigen::Map<RowMajorX>(mass + p * nv * nv, nv, nv) = w.data.M;
+        // computeRNEADerivatives leaves data.oMi and data.J at q: all getFrameJacobian reads
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points, the feet's Jacobians `frame_jacobian` (m, n_frames, 6, nv) as rnea2_weighted returns
+// them, forces f (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term c = Σ_i J_iᵀ f_i
+// (see weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames), row-major.
+// Returns 0, or 1 with the reason in `error`.
+__attribute__((visibility("default"))) int rnea2_weighted_contact(
+  void * handle_ptr,
+  int m,
+  const double * frame_jacobian,
+  const double * f,
+  const double * weights,
+  double * c_qq,
+  double * c_qf,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nv = h.model.nv;
+    const int n_feet = static_cast<int>(h.frames.size());
+    parallel(h, m, threads, [&](Worker &, int first, int last) {
+      for (Eigen::Index p = first; p < last; ++p)
+        weighted_contact(frame_jacobian + p * n_feet * 6 * nv, f + p * 2 * n_feet, weights + p * nv, nv, n_feet,
+                         c_qq + p * nv * nv, c_qf + p * nv * 2 * n_feet);
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points and weights w (m, nv): the weighted second derivatives of RNEA,
+// W_qq[j][k] = Σ_i w_i ∂²τ_i/∂q_j∂q_k, W_vv (v, v), W_qv[j][k] (q_j, v_k), W_aq[j][k] (a_j, q_k), each
+// (m, nv, nv) row-major — the contraction Σ_i w_i T(i, j, k) of the tensors of rnea2_evaluate — and the
+// frames' Jacobians as there. The points are split over `threads` threads. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_weighted(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  const double * weights,
+  double * w_qq,
+  double * w_vv,
+  double * w_qv,
+  double * w_aq,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv, n2 = nv * nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      pinocchio::Data & data = w.data;
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        data.d2tau_dqdq.setZero(); // Pinocchio's precondition (see rnea2_evaluate)
+        data.d2tau_dvdv.setZero();
+        data.d2tau_dqdv.setZero();
+        data.d2tau_dadq.setZero();
+        pinocchio::ComputeRNEASecondOrderDerivatives(
+          h.model, data, ConstVec(q + p * nq, nq), ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv),
+          data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
+        const double * wp = weights + p * nv;
+        double * outs[4] = {w_qq + p * n2, w_vv + p * n2, w_qv + p * n2, w_aq + p * n2};
+        const pinocchio::Data::Tensor3x * tensors[4] = {
+          &data.d2tau_dqdq, &data.d2tau_dvdv, &data.d2tau_dqdv, &data.d2tau_dadq};
+        for (int t = 0; t < 4; ++t)
+        {
+          const auto & tensor = *tensors[t];
+          for (Eigen::Index j = 0; j < nv; ++j)
+            for (Eigen::Index k = 0; k < nv; ++k)
+            {
+              double sum = 0.0;
+              for (Eigen::Index i = 0; i < nv; ++i)
+                sum += wp[i] * tensor(i, j, k);
+              outs[t][j * nv + k] = sum;
+            }
+        }
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// Constrained forward dynamics of m states with some feet pinned on the wall plane, for the forward
+// simulation (src/tripod_opt/checks/simulate.py has the model): per state, with M = crba(q), h = rnea(q, v, 0),
+// J_c the (x, y) rows of the stance feet's LOCAL_WORLD_ALIGNED Jacobians, γ = J̇_c v their classical
+// acceleration at a = 0, c the feet's (x, y) minus their targets and ċ = J_c v, solve
+//   [[M, J_cᵀ], [J_c, 0]] [a; −λ] = [u − h; −γ − 2ζω ċ − ω² c]
+// for the acceleration a (m, nv) and the forces λ (m, n_frames, 2) of the wall on the feet (zero for a
+// foot not in stance). `u` (m, nv) is the generalised force (joint torques, zero on the base); `stance`
+// (m, n_frames) holds 1 for a pinned foot, `targets` (m, n_frames, 2) where it is pinned. A singular
+// system (a state off the model's domain) gives NaN for that state. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_contact_forward(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * u,
+  const double * stance,
+  const double * targets,
+  const double * gains,  // (2,): ω [rad/s], ζ
+  double * acc,
+  double * forces,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    const int n_frames = static_cast<int>(h.frames.size());
+    const double omega = gains[0], zeta = gains[1];
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      pinocchio::Data & data = w.data;
+      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
+        std::vector<int> pinned;
+        for (int i = 0; i < n_frames; ++i)
+          if (stance[p * n_frames + i] != 0.0)
+            pinned.push_back(i);
+        const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
+        Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
+        Eigen::VectorXd rhs(nv + n);
+        pinocchio::crba(h.model, data, qp);
+        data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+        kkt.topLeftCorner(nv, nv) = data.M;
+        rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
+        pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
+        pinocchio::computeJointJacobians(h.model, data, qp);
+        pinocchio::updateFramePlacements(h.model, data);
+        for (std::size_t k = 0; k < pinned.size(); ++k)
+        {
+          const int i = pinned[k];
+          const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
+          w.frame_jacobian.setZero();
+          pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+          const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
+          kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
+          kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
+          const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
+            h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
+          const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
+                                    - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
+          const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
+          rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
+        }
+        // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
+        Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
+        Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
+                                                     : Eigen::VectorXd::Constant(nv + n, std::nan(""));
+        Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
+        std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
+        for (std::size_t k = 0; k < pinned.size(); ++k)
+          for (int c = 0; c < 2; ++c)
+            forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
+      }
+    });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// For each of m points: τ = rnea(q, v, a) (m, nv) and the frames' LOCAL_WORLD_ALIGNED Jacobians
+// (m, n_frames, 6, nv), row-major; the points split over `threads` threads. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_inverse(
+  void * handle_ptr,
+  int m,
+  const double * q,
+  const double * v,
+  const double * a,
+  double * tau,
+  double * frame_jacobian_out,
+  int threads,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    parallel(h, m, threads, [&](Worker & w, int first, int last) {
+      for (Eigen::Index p = first; p < last; ++p)
+      {
+        const ConstVec qp(q + p * nq, nq);
+        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) =
+          pinocchio::rnea(h.model, w.data, qp, ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv));
+        pinocchio::computeJointJacobians(h.model, w.data, qp);
+        frame_jacobians(h, w, p, frame_jacobian_out);
+      }
+    });
     return 0;
   }
   catch (const std::exception & e)
