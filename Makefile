@@ -4,8 +4,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+PEERS_VENV := .venv-peers
+PEERS_STAMP := $(PEERS_VENV)/.installed
 
-.PHONY: demo test lint bench ext clean
+.PHONY: demo test lint bench peers ext clean
 
 EXT_LIB := src/tripod_opt/model/_rnea2.so
 EXT_DEPS := $(VENV)/.ext-installed
@@ -45,5 +47,15 @@ $(EXT_DEPS): pyproject.toml $(STAMP)
 $(EXT_LIB): csrc/rnea2.cpp csrc/build.sh $(EXT_DEPS)
 	csrc/build.sh $(BIN)/python $@
 
+# Crocoddyl beside ours (benchmarks/peers.py). Its own environment: the peers extra pins pin 4.0.0 (see pyproject.toml).
+$(PEERS_STAMP): pyproject.toml
+	$(PYTHON) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/pip install --quiet --upgrade pip
+	$(PEERS_VENV)/bin/pip install --quiet -e '.[peers]'
+	touch $(PEERS_STAMP)
+
+peers: $(PEERS_STAMP)
+	$(PEERS_VENV)/bin/python benchmarks/peers.py
+
 clean:
-	rm -rf $(VENV) results $(EXT_LIB)
+	rm -rf $(VENV) $(PEERS_VENV) results $(EXT_LIB)

@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "pinocchio/config.hpp"
 #include "pinocchio/algorithm/crba.hpp"
 #include "pinocchio/algorithm/frames.hpp"
 #include "pinocchio/algorithm/kinematics.hpp"
@@ -185,6 +186,10 @@ namespace
 } // namespace
 
 extern "C" {
+
+// The Pinocchio version the library was compiled against: native.py refuses it under another one, since
+// the library links that version's libpinocchio and reads models serialised by the Python side's.
+__attribute__((visibility("default"))) const char * rnea2_pinocchio_version() { return PINOCCHIO_VERSION; }
 
 // A model handle from pin.Model.saveToString() text, or nullptr with the reason in `error`.
 // `frame_ids` (n_frames of them) are the frames whose LOCAL_WORLD_ALIGNED Jacobians `rnea2_evaluate` returns.

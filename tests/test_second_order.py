@@ -251,6 +251,22 @@ def test_a_broken_library_file_is_reported_not_raised(robot, model, tmp_path):
 
 
 @needs_library
+def test_a_library_built_for_another_pinocchio_is_refused(robot, model, monkeypatch, tmp_path):
+    import shutil
+
+    import pinocchio
+
+    from tripod_opt.model import native
+
+    copy = tmp_path / "_rnea2.so"  # another path: _load caches per path
+    shutil.copy(native.LIBRARY_PATH, copy)
+    monkeypatch.setattr(pinocchio, "__version__", "0.0.1")
+    refused = SecondOrderInverseDynamics(model, robot.foot_frame_ids, library_path=copy)
+    assert not refused.exact
+    assert "built against Pinocchio" in refused.reason and "0.0.1" in refused.reason
+
+
+@needs_library
 @pytest.mark.parametrize("threads", [1, 2])
 def test_weighted_and_first_order_library_routes_equal_the_python_ones(robot, model, exact, threads, monkeypatch):
     """The library's one-pass routes (τ and its Jacobian; Σ_k w_k ∇²τ_k with the contact term contracted in C++)

@@ -54,6 +54,14 @@ def _load(path: Path) -> ctypes.CDLL | str:
     except OSError as error:
         return f"{path.name} not loadable: {error}"
     try:
+        lib.rnea2_pinocchio_version.restype = ctypes.c_char_p
+        built_for = lib.rnea2_pinocchio_version().decode()
+    except AttributeError:
+        return f"{path.name} is from an older build (no version stamp): run `make ext` again"
+    if built_for != pin.__version__:
+        return (f"{path.name} was built against Pinocchio {built_for}, this Python has {pin.__version__}: "
+                "run `make ext` again in this environment")
+    try:
         lib.rnea2_create.restype = ctypes.c_void_p
         lib.rnea2_create.argtypes = [
             ctypes.c_char_p,
