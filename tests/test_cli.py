@@ -68,7 +68,7 @@ def test_a_failing_run_leaves_no_results(tmp_path, monkeypatch):
     def broken(*_args, **_kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("tripod_opt.outputs.plots.write_figures", broken)
+    monkeypatch.setattr("tripod_opt.outputs.plots.figure_jobs", broken)
     results = tmp_path / "results"
     with pytest.raises(RuntimeError, match="disk full"):
         cli.main(["run", str(BASELINE), "--results-dir", str(results), "--quiet"])

@@ -221,24 +221,27 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
         for name, (_, joints) in sizing.items():
             summary["gaits"][name]["servo"] = servo_summary(servo, joints)
-        log("writing figures")
         from tripod_opt.outputs.animation import write_animation  # plots are a leaf: imported only when drawing
+        from tripod_opt.outputs.drawing import draw_all
         from tripod_opt.outputs.grip_figure import write_grip_figures
-        from tripod_opt.outputs.plots import write_figures
+        from tripod_opt.outputs.plots import figure_jobs
         from tripod_opt.outputs.servo_figure import plot_servo
         from tripod_opt.outputs.simulation_figure import plot_simulation
 
-        write_figures(out, prep.robot, runs, cfg.stability.zmp_margin_m)
-        write_grip_figures(out, {name: (runs[name][0], grip) for name, (grip, _) in grips.items()})
-        if sizing:
-            plot_servo(out / "servo.png", servo, sizing)
-        if optimal is not None and optimal.simulations is not None:
-            plot_simulation(out / "forward_simulation_open_loop.png", optimal.simulations[0])
-            plot_simulation(out / "forward_simulation_restarted.png", optimal.simulations[1])
+        jobs = []  # the slowest first: draw_all deals them out round-robin
         if cfg.output.animation:
-            for name, (gait, analysis) in runs.items():
-                log(f"animating the {name} gait")
-                write_animation(out / f"gait_{name}.gif", prep.robot, gait, analysis)
+            jobs += [functools.partial(write_animation, out / f"gait_{name}.gif", prep.robot, gait, analysis)
+                     for name, (gait, analysis) in runs.items()]
+        if optimal is not None and optimal.simulations is not None:
+            jobs += [functools.partial(plot_simulation, out / f"forward_simulation_{kind}.png", simulation)
+                     for kind, simulation in zip(("open_loop", "restarted"), optimal.simulations)]
+        jobs += figure_jobs(out, prep.robot, runs, cfg.stability.zmp_margin_m)
+        jobs.append(functools.partial(write_grip_figures, out,
+                                      {name: (runs[name][0], grip) for name, (grip, _) in grips.items()}))
+        if sizing:
+            jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
+        log(f"writing {len(jobs)} figures" + (" and the animations" if cfg.output.animation else ""))
+        draw_all(jobs)
         write_json(out / "summary.json", summary)
         (out / "report.md").write_text(report_markdown(summary))
         log(f"results in {final}/")

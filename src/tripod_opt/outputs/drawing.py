@@ -10,8 +10,11 @@ final one and moved into place, so a half-written file never appears.
 from __future__ import annotations
 
 import os
+import sys
+import threading
+import traceback
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,6 +110,49 @@ def atomic_write(path: Path, writer: Callable[[Path], None]) -> Path:
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def draw_all(jobs: Sequence[Callable[[], object]], workers: int = 2) -> None:
+    """Run figure-writing jobs, split over `workers` processes where that is safe; serially otherwise.
+
+    Matplotlib draws in one thread, and a run writes a dozen figures: on a multi-core machine they are split
+    round-robin over forked children (which inherit the data, so nothing is pickled) and this process. Forking
+    is used only on POSIX with no other Python thread alive (a Dask worker, say, draws serially). A child that
+    fails has its jobs re-run here, so the error surfaces as it would serially; files are written atomically
+    either way, so a failure leaves no partial figure.
+    """
+    workers = max(1, min(workers, os.cpu_count() or 1, len(jobs)))
+    if workers == 1 or not hasattr(os, "fork") or threading.active_count() > 1:
+        for job in jobs:
+            job()
+        return
+    groups = [list(jobs[k::workers]) for k in range(workers)]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    children = []
+    for group in groups[1:]:
+        pid = os.fork()
+        if pid == 0:  # the child: draw its share and leave without running the parent's exit handlers
+            status = 0
+            try:
+                for job in group:
+                    job()
+            except BaseException:  # noqa: BLE001 - reported, and re-run by the parent
+                traceback.print_exc()
+                status = 1
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(status)
+        children.append((pid, group))
+    try:
+        for job in groups[0]:
+            job()
+    finally:
+        failed = [group for pid, group in children if os.waitpid(pid, 0)[1] != 0]
+    for group in failed:
+        for job in group:
+            job()
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

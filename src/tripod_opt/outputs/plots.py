@@ -37,6 +37,8 @@ is written under a temporary name in `out_dir` and moved into place with
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -380,8 +382,8 @@ def torque_bars(path: Path, runs: Runs) -> Path:
 # --- entry point ----------------------------------------------------------------------------------
 
 
-def write_figures(out_dir: Path, robot: Robot, runs: Runs, zmp_margin_m: float) -> list[Path]:
-    """Write every figure of the module docstring into `out_dir`; return the paths written.
+def figure_jobs(out_dir: Path, robot: Robot, runs: Runs, zmp_margin_m: float) -> list[Callable[[], Path]]:
+    """One job per figure of the module docstring, each writing its PNG into `out_dir` (`drawing.draw_all`).
 
     `runs` maps a gait name ("baseline", "optimal") to its schedule and
     analysis; at least one run is needed. `zmp_margin_m` is the config's ZMP
@@ -392,16 +394,21 @@ def write_figures(out_dir: Path, robot: Robot, runs: Runs, zmp_margin_m: float) 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     return [
-        fig3_decomposition(out_dir / "fig3_decomposition.png", runs),
-        fig_phase_torques(out_dir / "fig4_phase2_torques.png", runs, swing_leg=2, number=4),
-        fig_phase_torques(out_dir / "fig5_phase3_torques.png", runs, swing_leg=3, number=5),
-        torques_cycle(out_dir / "torques_cycle.png", runs),
-        zmp(out_dir / "zmp.png", runs, zmp_margin_m),
-        contact_forces(out_dir / "contact_forces.png", runs),
-        paths(out_dir / "paths.png", robot, runs),
-        gait_strip(out_dir / "gait_strip.png", robot, runs),
-        torque_bars(out_dir / "torque_bars.png", runs),
+        functools.partial(fig3_decomposition, out_dir / "fig3_decomposition.png", runs),
+        functools.partial(fig_phase_torques, out_dir / "fig4_phase2_torques.png", runs, swing_leg=2, number=4),
+        functools.partial(fig_phase_torques, out_dir / "fig5_phase3_torques.png", runs, swing_leg=3, number=5),
+        functools.partial(torques_cycle, out_dir / "torques_cycle.png", runs),
+        functools.partial(zmp, out_dir / "zmp.png", runs, zmp_margin_m),
+        functools.partial(contact_forces, out_dir / "contact_forces.png", runs),
+        functools.partial(paths, out_dir / "paths.png", robot, runs),
+        functools.partial(gait_strip, out_dir / "gait_strip.png", robot, runs),
+        functools.partial(torque_bars, out_dir / "torque_bars.png", runs),
     ]
 
 
-__all__ = ["swing_phase_of", "write_figures"]
+def write_figures(out_dir: Path, robot: Robot, runs: Runs, zmp_margin_m: float) -> list[Path]:
+    """Write every figure of the module docstring into `out_dir` (in this process); return the paths written."""
+    return [job() for job in figure_jobs(out_dir, robot, runs, zmp_margin_m)]
+
+
+__all__ = ["figure_jobs", "swing_phase_of", "write_figures"]
