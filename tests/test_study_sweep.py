@@ -99,6 +99,13 @@ def test_sweep_records_failures_resumes_and_writes(study_file, tmp_path):
     assert float(rows[1]["zmp_min_margin_m"]) >= 0.005 - 2e-4  # the margin held (N = 3: up to the point buffer)
     assert 0 < float(rows[0]["tau_sq_ratio"]) < 1
     assert all(rows[0][f"peak_abs_tau_{j}_Nm"] for j in ("hip1", "knee1", "hip2", "knee2", "hip3", "knee3"))
+    # the grip entry of each gait (the default pad: swing 3 needs about h W / (2R cos(π/16)) = 2.93 N)
+    assert 2.5 < float(rows[0]["least_adhesion_N"]) < 3.5 and rows[0]["grip_feasible"] == "true"
+    assert abs(float(rows[0]["baseline_least_adhesion_N"]) - 2.926) < 2e-3
+    assert rows[0]["point_feet_feasible"] == "false" and rows[0]["point_feet_least_adhesion_N"] == "inf"
+    assert float(rows[0]["free_shear_least_adhesion_N"]) <= float(rows[0]["least_adhesion_N"]) + 1e-6
+    assert rows[2]["least_adhesion_N"] == "" and rows[2]["baseline_least_adhesion_N"]  # unsolved: the baseline's
+    assert rows[3]["least_adhesion_N"] == rows[3]["baseline_least_adhesion_N"] == ""  # bad input: none
     summary = json.loads((results / "tiny" / "study.json").read_text())
     assert summary["status_counts"] == {"solved": 2, "unsolved": 1, "bad_input": 1}
     assert {f["point"] for f in summary["failed"]} == {2, 3}

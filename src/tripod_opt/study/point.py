@@ -6,6 +6,10 @@ be another process or another machine) and the warm start its neighbour produced
 raises for the point's own sake: bad input (an axis value the config rejects, an unreachable foothold) and
 any error become a record with that status and message, so one point never stops a sweep.
 
+Each gait's record has the entries a run writes to summary.json (`gait_summary`, `servo`, `grip` from the
+point's `[grip]`) and `grip_free_shear`: the least adhesion with the shear free (any split that balances the
+in-plane wrench), which a run does not report.
+
 `solve_point` is the one place that solves a point's OCP given an optional warm start; a faster solver
 (one built once per NLP shape and re-used with new parameter values) slots in there.
 """
@@ -19,12 +23,14 @@ import traceback
 from dataclasses import dataclass
 from typing import Any
 
-from tripod_opt.analysis.metrics import analyse_gait, gait_summary
+from tripod_opt.analysis.grip import grip_entry, least_adhesion_by_phase, least_adhesion_to_hold
+from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.config import Config, ConfigError
 from tripod_opt.experiment import Log, OptimalRun, Prepared, prepare, run_optimal
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.motion.baseline import baseline_trajectory
+from tripod_opt.motion.gait import Gait
 from tripod_opt.study.spec import point_config
 from tripod_opt.study.warm import WarmStart, as_result, mapped_motion, same_schedule, same_timing, warm_start_of
 
@@ -89,15 +95,27 @@ def _quiet(cfg: Config) -> Config:
     return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt={"print_level": 0, **cfg.ocp.ipopt}))
 
 
+def _free_shear(cfg: Config, prep: Prepared, gait: Gait, analysis: GaitAnalysis) -> dict:
+    """The least adhesion with any split of the shear: with F_adh = 0 every sample takes the free-shear LP."""
+    least = least_adhesion_to_hold(prep.robot, analysis.traj, analysis.torques.contact_forces,
+                                   dataclasses.replace(cfg.grip, adhesion_N=0.0))
+    return {"least_adhesion_N": float(least.max()),
+            "least_adhesion_by_phase_N": least_adhesion_by_phase(gait, analysis.traj, least)}
+
+
 def _gait_entries(cfg: Config, prep: Prepared, optimal: OptimalRun) -> dict:
     traj = baseline_trajectory(prep.robot, prep.baseline_gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction,
                                cfg.output.dt_s)
     baseline = analyse_gait(prep.robot, "baseline", traj)
     spec = servo_spec(cfg.servo, prep.robot)
     entries = {"baseline": gait_summary(prep.baseline_gait, baseline, None), "optimal": optimal.entry}
-    entries["baseline"]["servo"] = servo_summary(spec, size_joints(spec, baseline))
+    runs = {"baseline": (prep.baseline_gait, baseline)}
     if optimal.analysis is not None:
-        entries["optimal"]["servo"] = servo_summary(spec, size_joints(spec, optimal.analysis))
+        runs["optimal"] = (prep.gait, optimal.analysis)
+    for name, (gait, analysis) in runs.items():
+        entries[name]["servo"] = servo_summary(spec, size_joints(spec, analysis))
+        entries[name]["grip"] = grip_entry(prep.robot, gait, analysis, cfg.grip)[1]  # as summary.json's
+        entries[name]["grip_free_shear"] = _free_shear(cfg, prep, gait, analysis)
     return entries
 
 
@@ -114,7 +132,8 @@ def run_point(task: PointTask, parent: PointOutcome | WarmStart | None = None) -
         cfg = _quiet(point_config(task.table, task.source))
         prep = prepare(cfg)
         record.update(cycle_s=prep.gait.cycle_s, stride_m=cfg.gait.stride_m,
-                      swing_leg_of_phase={str(p.index): p.swing_leg for p in prep.gait.phases})
+                      swing_leg_of_phase={str(p.index): p.swing_leg for p in prep.gait.phases},
+                      baseline_swing_leg_of_phase={str(p.index): p.swing_leg for p in prep.baseline_gait.phases})
         optimal, mode = solve_point(cfg, prep, warm, log)
         record["warm_start"] = {"from_point": None if mode == "none" else warm.from_point,
                                 "from_config_hash": None if mode == "none" else warm.from_key, "mode": mode}

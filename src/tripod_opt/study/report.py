@@ -39,15 +39,16 @@ def study_markdown(spec: StudySpec, rows: list[dict[str, Any]], fronts: list[Fro
     lines = [f"# Study {spec.name}", "", f"Study file `{spec.source}`; {len(rows)} finished points: "
              + ", ".join(f"{n} {s}" for s, n in summary["status_counts"].items()) + ".", "",
              "| point | " + " | ".join(axes) + " | status | ∫Στ² (N²m²s) | ratio | max peak \\|τ\\| (mN·m) | "
-             "energy (mJ) | min ZMP (mm) | verified | start | it | time (s) |",
-             "|---:|" + "---|" * len(axes) + "---|---:|---:|---:|---:|---:|---|---|---:|---:|"]
+             "energy (mJ) | min ZMP (mm) | least F_adh (N) | verified | start | it | time (s) |",
+             "|---:|" + "---|" * len(axes) + "---|---:|---:|---:|---:|---:|---:|---|---|---:|---:|"]
     for r in rows:
         warm = r["warm_mode"] not in ("", "none")
         start = f"point {r['warm_from_point']} ({r['warm_mode']})" if warm else r["start"]
         lines.append(f"| {r['point']} | " + " | ".join(format_value(r[a]) for a in axes)
                      + f" | {r['status']} | {_fmt(r['tau_sq_integral_N2m2s'])} | {_fmt(r['tau_sq_ratio'], 1, '.3f')}"
                      f" | {_fmt(r['max_peak_abs_tau_Nm'], 1e3, '.2f')} | {_fmt(r['energy_J'], 1e3, '.3g')}"
-                     f" | {_fmt(r['zmp_min_margin_m'], 1e3, '.2f')} | {_fmt(r['verification_held'])}"
+                     f" | {_fmt(r['zmp_min_margin_m'], 1e3, '.2f')} | {_fmt(r['least_adhesion_N'], 1, '.4g')}"
+                     f" | {_fmt(r['verification_held'])}"
                      f" | {start} | {_fmt(r['iterations'])} | {_fmt(r['solve_time_s'], 1, '.1f')} |")
     for front in fronts:
         lines += ["", f"Pareto front of {front.x} and {front.y}: points "

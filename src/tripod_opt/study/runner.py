@@ -61,8 +61,11 @@ def _summary_line(point: Point, record: dict) -> str:
     text = f"point {point.index:>3} [{point.label}]: {record['status']}"
     if record["status"] == "solved":
         ratio = opt["tau_sq_integral_N2m2s"] / base["tau_sq_integral_N2m2s"]
-        text += (f", ∫τ² {opt['tau_sq_integral_N2m2s']:.4g} N²m²s ({ratio:.3f} of the baseline), "
-                 f"{opt['solver']['iterations']} it, {record['wall_time_s']:.1f} s")
+        text += f", ∫τ² {opt['tau_sq_integral_N2m2s']:.4g} N²m²s ({ratio:.3f} of the baseline), "
+        if "grip" in opt:
+            least = opt["grip"]["least_adhesion_N"]
+            text += "least F_adh " + ("∞" if least is None else f"{least:.3f} N") + ", "
+        text += f"{opt['solver']['iterations']} it, {record['wall_time_s']:.1f} s"
     elif record.get("message"):
         text += f": {record['message'].splitlines()[0][:160]}"
     return text

@@ -1,5 +1,10 @@
 """The study's tidy table: one row per point, flattened from the point's record, written as CSV.
 
+The grip columns come from each gait's `grip` entry (`analysis.grip.grip_summary`, as in summary.json) and
+`grip_free_shear`: the optimum's unprefixed, the baseline's prefixed `baseline_`. A least adhesion that is
+null in the record is infinite (no F_adh holds the gait), so it is `inf` in the table; a record without a
+grip entry (stored before points had one) leaves every grip column empty (NaN).
+
 Rows are derived on the client from the stored records (`store`), never on the workers, so a column added
 here appears for old points too, without re-running them. Column names carry their SI unit; the figures
 convert to display units through `METRICS`. Joints are hip1, knee1, hip2, knee2, hip3, knee3.
@@ -43,6 +48,24 @@ METRICS = {
     "zmp_min_margin_m": Metric("optimum min ZMP margin", "mm", 1e3),
     "servo_min_margin_Nm": Metric("optimum servo torque margin (worst joint)", "mN·m", 1e3),
     "servo_required_stall_Nm": Metric("optimum: stall torque needed (worst joint)", "mN·m", 1e3),
+    "least_adhesion_N": Metric("optimum: least adhesion F_adh", "N", 1.0),
+    "baseline_least_adhesion_N": Metric("baseline: least adhesion F_adh", "N", 1.0),
+    "free_shear_least_adhesion_N": Metric("optimum: least F_adh, shear free", "N", 1.0),
+    "baseline_free_shear_least_adhesion_N": Metric("baseline: least F_adh, shear free", "N", 1.0),
+    "grip_utilisation": Metric("optimum: grip utilisation F* / F_adh", "–", 1.0),
+    "baseline_grip_utilisation": Metric("baseline: grip utilisation F* / F_adh", "–", 1.0),
+    "max_required_pull_N": Metric("optimum: required pull (worst foot)", "N", 1.0),
+    "baseline_max_required_pull_N": Metric("baseline: required pull (worst foot)", "N", 1.0),
+    "min_cop_margin_m": Metric("optimum: min CoP margin inside the pad", "mm", 1e3),
+    "baseline_min_cop_margin_m": Metric("baseline: min CoP margin inside the pad", "mm", 1e3),
+    "point_feet_least_adhesion_N": Metric("optimum: least F_adh, point feet", "N", 1.0),
+    "baseline_point_feet_least_adhesion_N": Metric("baseline: least F_adh, point feet", "N", 1.0),
+    "point_feet_infeasible_fraction": Metric("optimum: samples point feet cannot hold", "–", 1.0),
+    "baseline_point_feet_infeasible_fraction": Metric("baseline: samples point feet cannot hold", "–", 1.0),
+    **{f"required_pull_foot{k}_N": Metric(f"optimum: required pull, foot {k}", "N", 1.0) for k in (1, 2, 3)},
+    **{f"least_adhesion_swing{k}_N": Metric(f"optimum: least F_adh in the swing of leg {k}", "N", 1.0)
+       for k in (1, 2, 3)},
+    "least_adhesion_transfer_N": Metric("optimum: least F_adh in the transfer phases", "N", 1.0),
     "cycle_s": Metric("cycle time", "s", 1.0),
     "stride_m": Metric("stride", "mm", 1e3),
     "climb_speed_m_s": Metric("climbing speed", "mm/s", 1e3),
@@ -132,11 +155,50 @@ def row_of(record: dict) -> dict[str, Any]:
     row["servo_min_margin_Nm"] = _get(opt, "servo", "min_torque_margin_Nm")
     row["servo_required_stall_Nm"] = _get(opt, "servo", "required_stall_Nm")
     row["baseline_servo_pass"] = _get(base, "servo", "all_pass")
+    for prefix, entry, legs in (("", opt, "swing_leg_of_phase"), ("baseline_", base, "baseline_swing_leg_of_phase")):
+        row.update(grip_columns(entry, record.get(legs, {}), prefix))
     row["starts"] = (_get(starts, "count") or 1) if opt else None
     row["starts_reached_best"] = _get(starts, "reached_best")
     row["best_start"] = _get(starts, "best") or ""
     row["message"] = record.get("message", "")
     return row
+
+
+def _least(value: Any) -> float:
+    """A least adhesion of a record: null is infinite (no F_adh suffices)."""
+    return math.inf if value is None else float(value)
+
+
+def grip_columns(entry: dict | None, swing_leg_of_phase: dict[str, int], prefix: str = "") -> dict[str, Any]:
+    """The grip columns of one gait's entry (`grip`, `grip_free_shear`); all None without a grip entry."""
+    grip, free = _get(entry, "grip"), _get(entry, "grip_free_shear")
+    have = isinstance(grip, dict)
+    feet = [_get(grip, "per_foot", str(k)) for k in (1, 2, 3)]
+    pulls = [_get(f, "required_pull_N") for f in feet]
+    cop = [m for m in (_get(f, "min_cop_margin_m") for f in feet) if m is not None]
+    by_leg: dict[int, float] = {}
+    for phase, least in (_get(grip, "least_adhesion_by_phase_N") or {}).items():
+        leg = swing_leg_of_phase.get(phase)
+        if leg is not None:
+            by_leg[leg] = max(by_leg.get(leg, -math.inf), _least(least))
+    point = _get(grip, "point_feet")
+    out: dict[str, Any] = {
+        "least_adhesion_N": _least(grip["least_adhesion_N"]) if have else None,
+        "least_adhesion_t_s": _get(grip, "least_adhesion_at", "time_s"),
+        "least_adhesion_swing_leg": _get(grip, "least_adhesion_at", "swing_leg"),  # 0: a transfer phase
+        **{f"least_adhesion_swing{k}_N": by_leg.get(k) for k in (1, 2, 3)},
+        "least_adhesion_transfer_N": by_leg.get(0),
+        "free_shear_least_adhesion_N": _least(free["least_adhesion_N"]) if isinstance(free, dict) else None,
+        "grip_feasible": _get(grip, "feasible"),
+        "grip_utilisation": _get(grip, "grip_utilisation"),
+        **{f"required_pull_foot{k}_N": pulls[k - 1] for k in (1, 2, 3)},
+        "max_required_pull_N": max((p for p in pulls if p is not None), default=None),
+        "min_cop_margin_m": min(cop, default=None),
+        "point_feet_feasible": _get(point, "infeasible_fraction") == 0 if point else None,
+        "point_feet_least_adhesion_N": _least(point["least_adhesion_N"]) if point else None,
+        "point_feet_infeasible_fraction": _get(point, "infeasible_fraction"),
+    }
+    return {prefix + name: value for name, value in out.items()}
 
 
 def _zmp_by_leg(record: dict, entry: dict | None) -> dict[int, float | None]:
