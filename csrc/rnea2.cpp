@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -30,14 +31,6 @@
 
 namespace
 {
-  struct Handle
-  {
-    pinocchio::Model model;
-    pinocchio::Data data;
-    std::vector<pinocchio::FrameIndex> frames;
-    pinocchio::Data::Matrix6x frame_jacobian;
-  };
-
   // One worker's scratch space: Pinocchio's Data is not shared between threads.
   struct Worker
   {
@@ -49,6 +42,20 @@ namespace
     pinocchio::Data data;
     pinocchio::Data::Matrix6x frame_jacobian;
   };
+
+  struct Handle
+  {
+    pinocchio::Model model;
+    pinocchio::Data data;
+    std::vector<pinocchio::FrameIndex> frames;
+    pinocchio::Data::Matrix6x frame_jacobian;
+    // Workers kept between calls: building a Data costs more than a small call's work (the simulation asks
+    // for a handful of states 4 times per step). A call that finds them busy builds its own.
+    mutable std::mutex pool_mutex;
+    mutable std::vector<Worker> pool;
+  };
+
+  constexpr int MIN_POINTS_PER_THREAD = 16; // below this, starting a thread costs more than it saves
 
   using ConstVec = Eigen::Map<const Eigen::VectorXd>;
   using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
@@ -69,10 +76,12 @@ namespace
   template<typename Body>
   void parallel(const Handle & h, int m, int threads, Body body)
   {
-    threads = std::max(1, std::min(threads, m));
-    std::vector<Worker> workers;
+    threads = std::max(1, std::min(threads, m / MIN_POINTS_PER_THREAD));
+    std::unique_lock<std::mutex> lock(h.pool_mutex, std::try_to_lock);
+    std::vector<Worker> own;
+    std::vector<Worker> & workers = lock.owns_lock() ? h.pool : own;
     workers.reserve(static_cast<std::size_t>(threads));
-    for (int t = 0; t < threads; ++t)
+    while (workers.size() < static_cast<std::size_t>(threads))
       workers.emplace_back(h.model);
     std::vector<std::thread> pool;
     std::vector<std::exception_ptr> failures(static_cast<std::size_t>(threads));
