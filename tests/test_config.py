@@ -2,9 +2,21 @@
 
 from __future__ import annotations
 
+import typing
+
 import pytest
 
-from tripod_opt.config import Config, ConfigError, PhaseConfig, load_config, parse_config
+from tripod_opt.config import (
+    BOUNDS,
+    CHOICES,
+    SECTIONS,
+    Bound,
+    Config,
+    ConfigError,
+    PhaseConfig,
+    load_config,
+    parse_config,
+)
 
 PAPER_PHASES = [{"swing_leg": 1, "duration_s": 2.0}, {"swing_leg": 2, "duration_s": 2.0},
                 {"swing_leg": 3, "duration_s": 2.0}]
@@ -156,3 +168,112 @@ def test_load_config_errors_name_the_file_or_field(tmp_path):
     with pytest.raises(ConfigError) as err:
         load_config(typo)
     assert err.value.field == "gait.stride"
+
+
+# --- issue 10: every bad input is one line naming the field -----------------------------------------------
+
+
+def test_a_phase_without_its_duration_names_the_key():
+    err = _error({"gait": {"phases": [{"swing_leg": 1}, *PAPER_PHASES[1:]]}})
+    assert err.field == "gait.phases[0].duration_s" and "missing" in err.reason
+
+
+@pytest.mark.parametrize("gaits", [[], ["baseline", "baseline"]])
+def test_gaits_must_list_each_gait_at_most_once_and_at_least_one(gaits):
+    assert _error({"experiment": {"gaits": gaits}}).field == "experiment.gaits"
+
+
+@pytest.mark.parametrize("name", ["", " ", ".", "..", "a/b", "../up", "a\\b", ".hidden", "x" * 201])
+def test_experiment_name_must_be_a_plain_folder_name(name):
+    assert _error({"experiment": {"name": name}}).field == "experiment.name"
+
+
+@pytest.mark.parametrize(("options", "words"), [
+    ({"max_iterr": 5}, ["not an IPOPT option", "max_iter?"]),
+    ({"max_iter": "5"}, ["an integer"]),
+    ({"tol": -1.0}, ["-1", "0 < tol"]),
+    ({"mu_strategy": "bogus"}, ["'bogus'", "monotone, adaptive"]),
+    ({"sb": True}, ["a string"]),
+    ({"output_file": 3}, ["a string"]),
+])
+def test_ipopt_options_are_checked_against_ipopt_before_any_solve(options, words):
+    err = _error({"ocp": {"ipopt": {"print_level": 0, **options}}})
+    assert err.field == f"ocp.ipopt.{next(iter(options))}"
+    for word in words:
+        assert word in err.reason, err.reason
+
+
+def test_valid_ipopt_options_pass(tmp_path):
+    log = tmp_path / "never_written.log"
+    cfg = parse_config({"ocp": {"ipopt": {"max_iter": 5, "print_level": 3, "mu_strategy": "monotone",
+                                          "hessian_approximation": "limited-memory", "output_file": str(log)}}})
+    assert cfg.ocp.ipopt["max_iter"] == 5
+    assert not log.exists()  # the check opens no file an option names
+
+
+def test_the_grid_has_an_upper_bound_with_its_reason():
+    err = _error({"ocp": {"nodes_per_phase": 2000}})
+    assert err.field == "ocp.nodes_per_phase" and "<= 200" in err.reason and "MB" in err.reason
+    assert parse_config({"ocp": {"nodes_per_phase": 200}}).ocp.nodes_per_phase == 200
+    assert _error({"ocp": {"points_per_interval": 1000}}).field == "ocp.points_per_interval"
+
+
+def test_huge_numbers_print_in_short_form():
+    err = _error({"stability": {"zmp_margin_m": -1e300}})
+    assert "-1e+300" in err.reason and len(str(err)) < 80
+
+
+def test_a_short_swing_is_blamed_on_its_duration():
+    phases = [dict(p) for p in PAPER_PHASES]
+    phases[2]["duration_s"] = 0.02
+    err = _error({"gait": {"phases": phases}})
+    assert err.field == "gait.phases[2].duration_s" and "output.dt_s = 0.01 s" in err.reason
+
+
+def _outside(bound: Bound, kind: type) -> list:
+    """Values just outside `bound` of the field's type."""
+    step = 1 if kind is int else 1e-9
+    out = []
+    if bound.low is not None:
+        out.append(bound.low if bound.low_open else bound.low - step)
+    if bound.high is not None:
+        out.append(bound.high if bound.high_open else bound.high + step)
+    return [kind(v) if kind is int else float(v) for v in out]
+
+
+def _cases_of_the_tables():
+    for cls, section in SECTIONS.items():
+        hints = typing.get_type_hints(cls)
+        for name, bound in BOUNDS.get(cls, {}).items():
+            kind = hints[name]
+            for value in _outside(bound, int if kind is int else float):
+                default = getattr(cls(), name)
+                yield section, name, [value] * len(default) if isinstance(default, tuple) else value
+
+
+@pytest.mark.parametrize(("section", "name", "value"), list(_cases_of_the_tables()))
+def test_the_bounds_table_is_what_validation_enforces(section, name, value):
+    table: dict = {}
+    node = table
+    for part in section.split("."):
+        node = node.setdefault(part, {})
+    node[name] = value
+    assert _error(table).field == f"{section}.{name}"
+
+
+def test_every_choice_of_the_tables_is_accepted_and_others_are_not():
+    for cls, section in SECTIONS.items():
+        for name, words in CHOICES.get(cls, {}).items():
+            many = isinstance(getattr(cls(), name), tuple)
+            for word in words:
+                table: dict = {}
+                node = table
+                for part in section.split("."):
+                    node = node.setdefault(part, {})
+                node[name] = [word] if many else word
+                try:
+                    parse_config(table)
+                except ConfigError as exc:  # another rule may need more keys, never this one
+                    assert exc.field.split("[")[0] != f"{section}.{name}", exc
+                node[name] = ["bogus"] if many else "bogus"
+                assert _error(table).field.split("[")[0] == f"{section}.{name}"

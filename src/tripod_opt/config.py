@@ -1,15 +1,23 @@
 """Experiment configuration: TOML → frozen dataclasses, validated before any work.
 
 Every section is a frozen dataclass whose defaults are the paper's study
-(docs/model.md). Unknown keys, wrong types and out-of-range values raise
-`ConfigError` with the dotted name of the field and the reason, so the CLI can
-stop with one line before anything is computed or written.
+(docs/model.md); each field's docstring is its entry in docs/configuration.md
+(rendered by `tripod_opt.configdoc`). Unknown or missing keys, wrong types and
+out-of-range values raise `ConfigError` with the dotted name of the field and
+the reason, so the CLI can stop with one line before anything is computed or
+written. The numeric ranges and the allowed words live in two tables, `BOUNDS`
+and `CHOICES`, which both the checks and the reference read.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import difflib
+import functools
+import io
 import math
+import re
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -26,10 +34,26 @@ class ConfigError(ValueError):
         self.reason = reason
 
 
+def fmt(value: Any) -> str:
+    """A value as an error message shows it: numbers in %g form (1e+300, not 300 digits), lists element-wise."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(fmt(v) for v in value) + "]"
+    return repr(value) if isinstance(value, str) else str(value)
+
+
 @dataclass(frozen=True)
 class PhaseConfig:
-    swing_leg: int  # 1–3, or 0 for a transfer phase (all three feet on the wall)
+    """One phase of the cycle, an entry of the `[[gait.phases]]` array; both keys are required."""
+
+    swing_leg: int
+    """The leg that swings, 1–3 (docs/model.md "Frames and coordinates"), or 0 for a transfer phase (all three
+    feet on the wall while the trunk moves)."""
     duration_s: float
+    """Length of the phase [s]: > 0 for a swing phase, >= 0 for a transfer phase (0: dropped)."""
 
 
 PAPER_PHASES = (PhaseConfig(1, 2.0), PhaseConfig(2, 2.0), PhaseConfig(3, 2.0))
@@ -37,23 +61,43 @@ PAPER_PHASES = (PhaseConfig(1, 2.0), PhaseConfig(2, 2.0), PhaseConfig(3, 2.0))
 
 @dataclass(frozen=True)
 class ExperimentConfig:
+    """What to run and where its results go (`results/<name>/`)."""
+
     name: str = "experiment"
-    gaits: tuple[str, ...] = ("baseline",)  # which gaits to produce: "baseline", "optimal"
+    """Folder name of the results under `--results-dir`: a plain name (no '/', '\\', not '.' or '..', not
+    hidden, at most 200 bytes)."""
+    gaits: tuple[str, ...] = ("baseline",)
+    """Which gaits to produce, at least one: "baseline" (the paper's LSPB gait), "optimal" (the OCP's optimum,
+    compared with the baseline, which is then computed too)."""
 
 
 @dataclass(frozen=True)
 class RobotConfig:
-    urdf: str = ""  # empty: the package's robot/tripod.urdf; relative paths are relative to the config file
-    knee_branch: tuple[int, ...] = (-1, 1, 1)  # sign of the knee angle per leg (paper eq. 2 branch)
-    armature_kgm2: float = 0.0  # reflected rotor inertia added to each joint's diagonal of M (0: the paper's model)
+    """The robot model."""
+
+    urdf: str = ""
+    """URDF file; empty: the package's robot/tripod.urdf. A relative path is relative to the config file."""
+    knee_branch: tuple[int, ...] = (-1, 1, 1)
+    """Sign of the knee angle of legs 1, 2, 3 (+1 or −1): which of the two IK solutions (paper eq. 2) a leg
+    takes."""
+    armature_kgm2: float = 0.0
+    """Reflected rotor inertia added to each joint's diagonal of M [kg m²] (0: the paper's model)."""
 
 
 @dataclass(frozen=True)
 class GaitConfig:
-    stride_m: float = 0.03  # Δy per cycle
+    """The gait cycle. Positions are world (x, y) in the wall plane: x horizontal to the right, y up."""
+
+    stride_m: float = 0.03
+    """Δy: how far the trunk and every foot climb per cycle [m]."""
     trunk_start_m: tuple[float, ...] = (0.0, 0.0)
+    """World (x, y) of the trunk centre at t = 0 [m]."""
     footholds_m: tuple[tuple[float, ...], ...] = ((0.09, 0.05), (-0.09, 0.05), (0.01, -0.11))
+    """World (x, y) of feet 1, 2, 3 at t = 0 [m]: three pairs, each reachable from its hip at every phase switch
+    (checked before any solve). A foot's foothold moves up by `stride_m` when its leg has swung."""
     phases: tuple[PhaseConfig, ...] = PAPER_PHASES
+    """The cycle as `[[gait.phases]]` tables (`swing_leg`, `duration_s`), in order; each leg swings exactly once.
+    Default: legs 1, 2, 3 for 2 s each (the paper's Table 2)."""
 
     @property
     def cycle_s(self) -> float:
@@ -62,75 +106,139 @@ class GaitConfig:
 
 @dataclass(frozen=True)
 class BaselineConfig:
-    blend_fraction: float = 0.25  # LSPB blend time as a fraction of the swing phase
-    schedule: str = "paper"  # "paper": three swing phases of T/3 (Table 2); "experiment": the gait.phases
+    """The paper's gait (LSPB swing, straight trunk), the reference of every optimum."""
+
+    blend_fraction: float = 0.25
+    """LSPB blend time as a fraction of the swing phase [–]."""
+    schedule: str = "paper"
+    """"paper": three swing phases of T/3 in the experiment's leg order (Table 2); "experiment": the
+    experiment's own `gait.phases`."""
 
 
 @dataclass(frozen=True)
 class StabilityConfig:
-    zmp_margin_m: float = 0.0  # required distance of the ZMP from both ends of the support line
+    """The ZMP constraint (docs/model.md "ZMP on the support line")."""
+
+    zmp_margin_m: float = 0.0
+    """Required distance of the ZMP from both ends of the support line during a swing [m]. A positive margin
+    needs transfer phases (at a direct swing-to-swing switch the margin is zero)."""
 
 
 @dataclass(frozen=True)
 class ReachConfig:
-    epsilon_m: float = 0.002  # keep |foot − hip| this far inside the annulus |L1 − L2| … L1 + L2
+    """Reachability of every foot from its hip (docs/model.md "Reachability")."""
+
+    epsilon_m: float = 0.002
+    """Keep |foot − hip| this far inside the annulus |L1 − L2| … L1 + L2 [m]."""
 
 
 @dataclass(frozen=True)
 class OutputConfig:
-    dt_s: float = 0.01  # sampling step of trajectory_<gait>.npz and the figures
-    animation: bool = True  # write the GIF of one cycle
-    simulate: bool = True  # forward-simulate the optimal torques (open loop and restarted every 0.1 s)
-    simulation_dt_s: float = 1e-3  # RK4 step of that simulation
+    """What a run writes besides summary.json (docs/model.md "Outputs")."""
+
+    dt_s: float = 0.01
+    """Sampling step of trajectory_<gait>.npz and the figures [s]; a swing phase needs at least 4 samples."""
+    animation: bool = True
+    """Write the GIF of one cycle per gait."""
+    simulate: bool = True
+    """Forward-simulate the optimal torques (open loop, and restarted every 0.1 s)."""
+    simulation_dt_s: float = 1e-3
+    """RK4 step of that simulation [s]."""
 
 
 @dataclass(frozen=True)
 class TrunkConfig:
-    mode: str = "paper"  # "paper": straight line x = x0 at constant speed, no yaw; "free": optimised
-    x_bounds_m: tuple[float, ...] = (-0.03, 0.03)  # trunk x, absolute
-    y_offset_bounds_m: tuple[float, ...] = (-0.02, 0.02)  # trunk y minus the paper's line y0 + Δy t / T
+    """The trunk's path in the optimiser."""
+
+    mode: str = "paper"
+    """"paper": the straight line x = x0 at constant speed, no yaw; "free": optimised within the bounds below."""
+    x_bounds_m: tuple[float, ...] = (-0.03, 0.03)
+    """[lower, upper] of the trunk's x, absolute [m]."""
+    y_offset_bounds_m: tuple[float, ...] = (-0.02, 0.02)
+    """[lower, upper] of the trunk's y minus the paper's line y0 + Δy t / T [m]."""
     yaw_bounds_rad: tuple[float, ...] = (-0.6, 0.6)
+    """[lower, upper] of the trunk's yaw [rad]."""
 
 
 @dataclass(frozen=True)
 class ConstraintsConfig:
-    dynamics: bool = True  # unactuated base rows balanced by contact forces
-    stance: bool = True  # stance feet on their footholds
-    swing: bool = True  # swing foot from the old to the new foothold, at rest at both ends
-    zmp: bool = True  # ZMP in the support line with the margin, swing phases
-    reach: bool = True  # annulus with ε
-    joint_limits: bool = True  # position limits from the URDF
+    """Switches of the OCP's constraint families (docs/optimisation.md); the verification checks all of them."""
+
+    dynamics: bool = True
+    """Unactuated base rows balanced by the contact forces."""
+    stance: bool = True
+    """Stance feet on their footholds."""
+    swing: bool = True
+    """Swing foot from the old to the new foothold, at rest at both ends."""
+    zmp: bool = True
+    """ZMP in the support line with `stability.zmp_margin_m`, swing phases."""
+    reach: bool = True
+    """Every foot inside its annulus with `reach.epsilon_m`."""
+    joint_limits: bool = True
+    """Joint position limits from the URDF."""
     velocity_limits: bool = True
+    """Joint velocity limits from the URDF."""
     torque_limits: bool = True
-    periodic: bool = True  # end = start shifted by Δy
-    trunk_bounds: bool = True  # trunk pose bounds between the nodes (at the nodes they are simple bounds)
-    grip: bool = False  # feet stay on the wall with the [grip] pad, adhesion and μ (docs/grip.md)
+    """Joint effort limits from the URDF."""
+    periodic: bool = True
+    """End of the cycle = start shifted by Δy."""
+    trunk_bounds: bool = True
+    """Trunk pose bounds between the nodes (at the nodes they are simple bounds)."""
+    grip: bool = False
+    """Feet stay on the wall with the `[grip]` pad, adhesion and μ (docs/grip.md)."""
 
 
 @dataclass(frozen=True)
 class WeightsConfig:
-    tau_sq: float = 1.0  # ∫ Σ τ² dt        [N² m² s]
-    peak_tau: float = 0.0  # max |τ| (epigraph) [N m]
-    energy: float = 0.0  # ∫ Σ |τ q̇| dt (smoothed) [J]
-    acc_reg: float = 1e-6  # ε ∫ Σ a² dt, removes the acceleration checkerboard (docs/model.md)
+    """Weights of the objective's terms (docs/optimisation.md): the objective is Σ weight × term, each term in
+    SI units, divided by its value at the warm start (the baseline)."""
+
+    tau_sq: float = 1.0
+    """Weight of ∫ Σ τ² dt (the term in N² m² s)."""
+    peak_tau: float = 0.0
+    """Weight of max |τ| over joints and time, an epigraph variable (the term in N m)."""
+    energy: float = 0.0
+    """Weight of ∫ Σ |τ q̇| dt, smoothed (the term in J)."""
+    acc_reg: float = 1e-6
+    """ε of the regulariser ε ∫ Σ a² dt, which removes the acceleration checkerboard (docs/model.md "Numerical
+    notes"); reported with every optimum."""
 
 
 @dataclass(frozen=True)
 class OcpConfig:
+    """The optimal control problem: grid, transcription, solver."""
+
     nodes_per_phase: int = 20
-    scheme: str = "hermite_simpson"  # or "linear_acceleration" (see transcription.py)
-    points_per_interval: int = 4  # uniform constraint points per interval (even: Simpson quadrature)
-    start: str = "baseline"  # warm start
-    starts: int = 1  # best of K starts: the baseline, then coarse-to-fine and perturbed ones (ocp/multistart.py)
-    zmp_buffer_m: float = 1e-4  # added to the ZMP margin at the constraint points so it holds between them
-    limit_buffer_rad: float = 1e-3  # joint position limits tightened by this at the points, for the same reason
-    hessian: str = "exact"  # "exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)
-    route: str = "lifted"  # "lifted": derivatives assembled point by point (ocp/lifted.py); "reference": CasADi
-    # differentiates the whole MX graph through the bridge's callbacks (the original route, slow, for comparison)
+    """Collocation intervals per phase. The bound keeps the build in memory: it grows by about 11 MB per node
+    and phase (1.1 GB at 80 for three phases), so 200 is about 2.5 GB before IPOPT factorises anything."""
+    scheme: str = "hermite_simpson"
+    """Transcription (ocp/transcription.py): "hermite_simpson" or "linear_acceleration"."""
+    points_per_interval: int = 4
+    """Uniform constraint points per interval, even (Simpson quadrature); like the nodes, they multiply the NLP's
+    size."""
+    start: str = "baseline"
+    """Initial guess of the solve: "baseline"."""
+    starts: int = 1
+    """Best of K starts: the baseline, then coarse-to-fine and perturbed ones (ocp/multistart.py)."""
+    zmp_buffer_m: float = 1e-4
+    """Added to the ZMP margin at the constraint points so that it holds between them [m]."""
+    limit_buffer_rad: float = 1e-3
+    """Joint position limits tightened by this at the points, for the same reason [rad]."""
+    hessian: str = "exact"
+    """"exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)."""
+    route: str = "lifted"
+    """"lifted": derivatives assembled point by point (ocp/lifted.py); "reference": CasADi differentiates the
+    whole MX graph through the bridge's callbacks (the original route, slow, for comparison)."""
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
+    """The `[ocp.trunk]` table."""
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
+    """The `[ocp.constraints]` table."""
     weights: WeightsConfig = field(default_factory=WeightsConfig)
-    ipopt: dict[str, Any] = field(default_factory=dict)  # passed to IPOPT as is (over our defaults)
+    """The `[ocp.weights]` table."""
+    ipopt: dict[str, Any] = field(default_factory=dict)
+    """IPOPT options, passed as is over the package's defaults; names, types and ranges are checked against
+    IPOPT itself before any solve. The console shows no IPOPT output unless `--verbose` (or `print_level` here);
+    ipopt.log in the results folder keeps level 5."""
 
 
 PAD_SHAPES = ("circle", "rectangle")
@@ -218,6 +326,95 @@ class Config:
         return path
 
 
+# --- the ranges and words the checks enforce (and docs/configuration.md shows) ------------------------
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The interval a number (or every number of an array) must lie in; None is unbounded on that side."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False  # low itself excluded
+    high_open: bool = False
+    reason: str = ""  # why the bound is there, when it is not plain physics (the messages and the reference say it)
+
+    def holds(self, value: float) -> bool:
+        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
+            return False
+        return self.high is None or (value < self.high if self.high_open else value <= self.high)
+
+    def text(self) -> str:
+        """"> 0", ">= 2 and <= 200", … (the reference's and the messages' wording)."""
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {fmt(self.low)}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {fmt(self.high)}")
+        return " and ".join(parts)
+
+
+POSITIVE, NON_NEGATIVE = Bound(0.0, low_open=True), Bound(0.0)
+
+# The largest grid the build is known to fit in memory with room to spare (OcpConfig.nodes_per_phase).
+MAX_NODES_PER_PHASE = 200
+MAX_POINTS_PER_INTERVAL = 16
+_GRID_MEMORY = "the NLP's build needs about 11 MB per node and phase at 4 points per interval"
+MAX_NAME_BYTES = 200  # staging names add a dot, a suffix and a pid to it; a file name may have 255 bytes
+
+BOUNDS: dict[type, dict[str, Bound]] = {
+    RobotConfig: {"armature_kgm2": NON_NEGATIVE},
+    GaitConfig: {"stride_m": POSITIVE},
+    BaselineConfig: {"blend_fraction": Bound(0.0, 0.5, low_open=True)},
+    StabilityConfig: {"zmp_margin_m": NON_NEGATIVE},
+    ReachConfig: {"epsilon_m": NON_NEGATIVE},
+    OutputConfig: {"dt_s": POSITIVE, "simulation_dt_s": POSITIVE},
+    OcpConfig: {"nodes_per_phase": Bound(2, MAX_NODES_PER_PHASE, reason=_GRID_MEMORY),
+                "points_per_interval": Bound(2, MAX_POINTS_PER_INTERVAL, reason=_GRID_MEMORY),
+                "starts": Bound(1), "zmp_buffer_m": NON_NEGATIVE, "limit_buffer_rad": NON_NEGATIVE},
+    WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg")},
+    GripConfig: {"radius_m": NON_NEGATIVE, "half_sizes_m": NON_NEGATIVE, "adhesion_N": NON_NEGATIVE,
+                 "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
+    ServoConfig: {name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
+}
+
+CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
+    ExperimentConfig: {"gaits": ("baseline", "optimal")},
+    BaselineConfig: {"schedule": ("paper", "experiment")},
+    OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline",),
+                "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference")},
+    TrunkConfig: {"mode": ("paper", "free")},
+    GripConfig: {"pad_shape": PAD_SHAPES},
+}
+
+SECTIONS: dict[type, str] = {}  # dataclass → its dotted table name, e.g. TrunkConfig → "ocp.trunk"
+
+
+def _collect_sections(cls: type, prefix: str) -> None:
+    for f in dataclasses.fields(cls):
+        tp = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(tp):
+            SECTIONS[tp] = f"{prefix}{f.name}"
+            _collect_sections(tp, f"{prefix}{f.name}.")
+
+
+_collect_sections(Config, "")
+
+
+def check_table(obj: Any, section: str) -> None:
+    """The `BOUNDS` and `CHOICES` of one section's dataclass; raises ConfigError naming `section.key`."""
+    for name, bound in BOUNDS.get(type(obj), {}).items():
+        value = getattr(obj, name)
+        values = value if isinstance(value, tuple) else (value,)
+        _require(all(math.isfinite(v) and bound.holds(v) for v in values), f"{section}.{name}",
+                 f"must be {bound.text()}, got {fmt(value)}" + (f" ({bound.reason})" if bound.reason else ""))
+    for name, words in CHOICES.get(type(obj), {}).items():
+        value = getattr(obj, name)
+        for k, word in enumerate(value if isinstance(value, tuple) else (value,)):
+            where = f"{section}.{name}[{k}]" if isinstance(value, tuple) else f"{section}.{name}"
+            _require(word in words, where, f"unknown value {word!r} (allowed: {', '.join(words)})")
+
+
 # --- generic TOML → dataclass conversion -------------------------------------------------
 
 
@@ -229,17 +426,17 @@ def _convert(tp: Any, value: Any, name: str) -> Any:
         return _build(tp, value, name)
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(name, f"expected a number, got {type(value).__name__} {value!r}")
+            raise ConfigError(name, f"expected a number, got {type(value).__name__} {fmt(value)}")
         if not math.isfinite(value):
-            raise ConfigError(name, f"must be finite, got {value!r}")
+            raise ConfigError(name, f"must be finite, got {fmt(value)}")
         return float(value)
     if tp in (int, str, bool):
         if type(value) is not tp:
-            raise ConfigError(name, f"expected {tp.__name__}, got {type(value).__name__} {value!r}")
+            raise ConfigError(name, f"expected {tp.__name__}, got {type(value).__name__} {fmt(value)}")
         return value
     if origin is tuple:
         if not isinstance(value, list):
-            raise ConfigError(name, f"expected an array, got {type(value).__name__} {value!r}")
+            raise ConfigError(name, f"expected an array, got {type(value).__name__} {fmt(value)}")
         (item_tp, _ellipsis) = typing.get_args(tp)
         return tuple(_convert(item_tp, item, f"{name}[{k}]") for k, item in enumerate(value))
     if origin is dict:
@@ -251,11 +448,15 @@ def _convert(tp: Any, value: Any, name: str) -> Any:
 
 def _build(cls: type, table: dict, prefix: str) -> Any:
     hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls) if f.name != "source"}
+    fields = [f for f in dataclasses.fields(cls) if f.name != "source"]
+    names = {f.name for f in fields}
     for key in table:
         if key not in names:
             where = f"{prefix}.{key}" if prefix else key
             raise ConfigError(where, f"unknown key (allowed: {', '.join(sorted(names))})")
+    for f in fields:  # a dataclass would raise a TypeError naming neither the table nor the file
+        if f.name not in table and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(f"{prefix}.{f.name}" if prefix else f.name, "missing (this key has no default)")
     kwargs = {}
     for key, value in table.items():
         where = f"{prefix}.{key}" if prefix else key
@@ -271,99 +472,165 @@ def _require(cond: bool, name: str, reason: str) -> None:
         raise ConfigError(name, reason)
 
 
-def validate(cfg: Config) -> None:
-    """Range and consistency checks that types alone cannot express."""
+def folder_name_problem(name: str) -> str | None:
+    """Why `name` cannot be a results folder of its own beside others, or None."""
+    if not name.strip():
+        return "must be a non-empty folder name"
+    if name in (".", ".."):
+        return f"{name!r} is not a folder of its own"
+    if any(c in name for c in "/\\\0"):
+        return f"must be a plain folder name (no '/', '\\' or NUL), got {name!r}"
+    if name.startswith("."):
+        return f"must not start with '.' (hidden names are the staging folders'), got {name!r}"
+    if len(name.encode()) > MAX_NAME_BYTES:
+        return f"must have at most {MAX_NAME_BYTES} bytes, got {len(name.encode())}"
+    return None
+
+
+def _validate_phases(cfg: Config) -> None:
     g = cfg.gait
-    _require(bool(cfg.experiment.name) and "/" not in cfg.experiment.name, "experiment.name",
-             "must be a non-empty folder name")
-    for k, gait in enumerate(cfg.experiment.gaits):
-        _require(gait in ("baseline", "optimal"), f"experiment.gaits[{k}]",
-                 f"unknown gait {gait!r} (allowed: baseline, optimal)")
-    _require(len(cfg.robot.knee_branch) == 3, "robot.knee_branch", "needs one sign per leg (3 values)")
-    for k, sign in enumerate(cfg.robot.knee_branch):
-        _require(sign in (-1, 1), f"robot.knee_branch[{k}]", f"must be +1 or -1, got {sign}")
-    _require(g.stride_m > 0, "gait.stride_m", f"must be > 0, got {g.stride_m}")
-    _require(len(g.trunk_start_m) == 2, "gait.trunk_start_m", "needs (x, y)")
-    _require(len(g.footholds_m) == 3, "gait.footholds_m", "needs one (x, y) per leg")
-    for k, foot in enumerate(g.footholds_m):
-        _require(len(foot) == 2, f"gait.footholds_m[{k}]", "needs (x, y)")
     _require(len(g.phases) > 0, "gait.phases", "needs at least one phase")
     swung = []
     for k, phase in enumerate(g.phases):
         _require(phase.swing_leg in (0, 1, 2, 3), f"gait.phases[{k}].swing_leg",
                  f"must be 0 (transfer) or a leg 1-3, got {phase.swing_leg}")
+        where = f"gait.phases[{k}].duration_s"
         if phase.swing_leg == 0:
-            _require(phase.duration_s >= 0, f"gait.phases[{k}].duration_s",
-                     f"a transfer phase needs duration >= 0, got {phase.duration_s}")
-        else:
-            _require(phase.duration_s > 0, f"gait.phases[{k}].duration_s",
-                     f"a swing phase needs duration > 0, got {phase.duration_s}")
-            swung.append(phase.swing_leg)
+            _require(phase.duration_s >= 0, where, f"a transfer phase needs duration >= 0, got {fmt(phase.duration_s)}")
+            continue
+        _require(phase.duration_s > 0, where, f"a swing phase needs duration > 0, got {fmt(phase.duration_s)}")
+        # the swing is what is short: the samples of trajectory_<gait>.npz must resolve its LSPB blends
+        _require(phase.duration_s >= 4 * cfg.output.dt_s, where,
+                 f"a swing of {fmt(phase.duration_s)} s is shorter than 4 output samples of output.dt_s = "
+                 f"{fmt(cfg.output.dt_s)} s: lengthen the swing or lower output.dt_s")
+        swung.append(phase.swing_leg)
     _require(sorted(swung) == [1, 2, 3], "gait.phases",
              f"each leg must swing exactly once per cycle, got swing legs {swung}")
-    _require(0 < cfg.baseline.blend_fraction <= 0.5, "baseline.blend_fraction",
-             f"must be in (0, 0.5], got {cfg.baseline.blend_fraction}")
-    _require(cfg.baseline.schedule in ("paper", "experiment"), "baseline.schedule",
-             f"must be 'paper' or 'experiment', got {cfg.baseline.schedule!r}")
-    _require(cfg.stability.zmp_margin_m >= 0, "stability.zmp_margin_m",
-             f"must be >= 0, got {cfg.stability.zmp_margin_m}")
-    _require(cfg.reach.epsilon_m >= 0, "reach.epsilon_m", f"must be >= 0, got {cfg.reach.epsilon_m}")
-    _require(cfg.output.dt_s > 0, "output.dt_s", f"must be > 0, got {cfg.output.dt_s}")
-    _require(cfg.output.simulation_dt_s > 0, "output.simulation_dt_s",
-             f"must be > 0, got {cfg.output.simulation_dt_s}")
-    _require(cfg.output.dt_s <= min(p.duration_s for p in g.phases if p.swing_leg) / 4, "output.dt_s",
-             f"must resolve the shortest swing phase (<= a quarter of it), got {cfg.output.dt_s}")
+
+
+def validate(cfg: Config) -> None:
+    """Range and consistency checks that types alone cannot express."""
+    for cls, section in SECTIONS.items():
+        if cls not in (GripConfig, ServoConfig):  # those two have their own entry points (validate_grip, …)
+            check_table(_section(cfg, section), section)
+    g = cfg.gait
+    problem = folder_name_problem(cfg.experiment.name)
+    _require(problem is None, "experiment.name", problem or "")
+    _require(len(cfg.experiment.gaits) > 0, "experiment.gaits", "needs at least one gait (allowed: baseline, optimal)")
+    _require(len(set(cfg.experiment.gaits)) == len(cfg.experiment.gaits), "experiment.gaits",
+             f"lists a gait twice: {list(cfg.experiment.gaits)}")
+    _require(len(cfg.robot.knee_branch) == 3, "robot.knee_branch", "needs one sign per leg (3 values)")
+    for k, sign in enumerate(cfg.robot.knee_branch):
+        _require(sign in (-1, 1), f"robot.knee_branch[{k}]", f"must be +1 or -1, got {sign}")
+    _require(len(g.trunk_start_m) == 2, "gait.trunk_start_m", "needs (x, y)")
+    _require(len(g.footholds_m) == 3, "gait.footholds_m", "needs one (x, y) per leg")
+    for k, foot in enumerate(g.footholds_m):
+        _require(len(foot) == 2, f"gait.footholds_m[{k}]", "needs (x, y)")
+    _validate_phases(cfg)
     o = cfg.ocp
-    _require(o.zmp_buffer_m >= 0, "ocp.zmp_buffer_m", f"must be >= 0, got {o.zmp_buffer_m}")
-    _require(o.nodes_per_phase >= 2, "ocp.nodes_per_phase", f"must be >= 2, got {o.nodes_per_phase}")
-    _require(o.scheme in ("hermite_simpson", "linear_acceleration"), "ocp.scheme",
-             f"unknown scheme {o.scheme!r} (allowed: hermite_simpson, linear_acceleration)")
-    _require(o.points_per_interval >= 2 and o.points_per_interval % 2 == 0, "ocp.points_per_interval",
-             f"must be an even number >= 2, got {o.points_per_interval}")
-    _require(o.start in ("baseline",), "ocp.start", f"unknown warm start {o.start!r} (allowed: baseline)")
-    _require(o.hessian in ("exact", "limited-memory"), "ocp.hessian",
-             f"must be 'exact' or 'limited-memory', got {o.hessian!r}")
-    _require(o.route in ("lifted", "reference"), "ocp.route", f"must be 'lifted' or 'reference', got {o.route!r}")
-    _require(o.trunk.mode in ("paper", "free"), "ocp.trunk.mode", f"must be 'paper' or 'free', got {o.trunk.mode!r}")
+    _require(o.points_per_interval % 2 == 0, "ocp.points_per_interval",
+             f"must be an even number, got {o.points_per_interval}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)
         _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}",
-                 f"needs [lower, upper], got {list(bounds)}")
-    for f in dataclasses.fields(WeightsConfig):
-        w = getattr(o.weights, f.name)
-        _require(w >= 0, f"ocp.weights.{f.name}", f"must be >= 0, got {w}")
+                 f"needs [lower, upper], got {fmt(bounds)}")
     _require(o.weights.tau_sq + o.weights.peak_tau + o.weights.energy > 0, "ocp.weights",
              "at least one of tau_sq, peak_tau, energy must be > 0")
+    validate_ipopt(o.ipopt)
     validate_grip(cfg.grip)
     validate_servo(cfg.servo)
-    _require(cfg.robot.armature_kgm2 >= 0, "robot.armature_kgm2", f"must be >= 0, got {cfg.robot.armature_kgm2}")
-    _require(o.starts >= 1, "ocp.starts", f"must be >= 1, got {o.starts}")
+
+
+def _section(cfg: Config, dotted: str) -> Any:
+    obj = cfg
+    for part in dotted.split("."):
+        obj = getattr(obj, part)
+    return obj
 
 
 def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
     """Range checks of a `[grip]` table; raises ConfigError with the dotted field name."""
-    def require(cond: bool, name: str, reason: str) -> None:
-        if not cond:
-            raise ConfigError(f"{section}.{name}", reason)
-
-    require(cfg.pad_shape in PAD_SHAPES, "pad_shape", f"must be one of {', '.join(PAD_SHAPES)}, got {cfg.pad_shape!r}")
-    require(math.isfinite(cfg.radius_m) and cfg.radius_m >= 0, "radius_m", f"must be >= 0, got {cfg.radius_m}")
-    require(len(cfg.half_sizes_m) == 2, "half_sizes_m", f"needs (X, Y), got {list(cfg.half_sizes_m)}")
-    require(all(math.isfinite(s) and s >= 0 for s in cfg.half_sizes_m), "half_sizes_m",
-            f"must be >= 0, got {list(cfg.half_sizes_m)}")
-    require(math.isfinite(cfg.adhesion_N) and cfg.adhesion_N >= 0, "adhesion_N", f"must be >= 0, got {cfg.adhesion_N}")
-    require(math.isfinite(cfg.friction_mu) and cfg.friction_mu > 0, "friction_mu",
-            f"must be > 0, got {cfg.friction_mu}")
-    require(cfg.polygon_facets >= 4 and cfg.polygon_facets % 4 == 0, "polygon_facets",
-            f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
-    require(math.isfinite(cfg.ocp_buffer_N) and cfg.ocp_buffer_N >= 0, "ocp_buffer_N",
-            f"must be >= 0, got {cfg.ocp_buffer_N}")
+    check_table(cfg, section)
+    _require(len(cfg.half_sizes_m) == 2, f"{section}.half_sizes_m", f"needs (X, Y), got {fmt(cfg.half_sizes_m)}")
+    _require(cfg.polygon_facets % 4 == 0, f"{section}.polygon_facets",
+             f"must be a multiple of 4 (>= 4), got {cfg.polygon_facets}")
 
 
 def validate_servo(cfg: ServoConfig) -> None:
     """Range checks of a `[servo]` table; raises ConfigError with the dotted field name."""
-    for key in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm"):
-        _require(getattr(cfg, key) >= 0, f"servo.{key}", f"must be >= 0 (0: the URDF's limit), got {getattr(cfg, key)}")
+    check_table(cfg, "servo")
+
+
+# --- IPOPT's own options -------------------------------------------------------------------------
+
+# Options that open files: a probe must not create or read them, so only their type is checked.
+_FILE_OPTIONS = ("output_file", "option_file_name")
+_IPOPT_TYPE = {"is_int": "an integer", "is_double": "a number", "is_string": "a string", "is_bool": "a boolean"}
+
+
+def validate_ipopt(options: dict[str, Any], section: str = "ocp.ipopt") -> None:
+    """Each IPOPT option's name, type and range as IPOPT itself checks them; raises ConfigError naming it.
+
+    IPOPT only reads its options when a solver is made, which for the gait takes seconds to minutes; a
+    one-variable NLP made with one option at a time takes milliseconds and names the option at fault.
+    """
+    for key, value in options.items():
+        where = f"{section}.{key}"
+        if key in _FILE_OPTIONS:
+            _require(isinstance(value, str), where, f"expected a string (a file name), got {fmt(value)}")
+            continue
+        if isinstance(value, (dict, list)):
+            raise ConfigError(where, f"expected a number or a string, got {type(value).__name__}")
+        problem = _ipopt_rejects(key, value)
+        _require(problem is None, where, problem or "")
+
+
+@functools.lru_cache(maxsize=256)
+def _ipopt_rejects(key: str, value: Any) -> str | None:
+    import casadi as ca  # only when there are options to check: the config layer needs no solver otherwise
+
+    x = ca.SX.sym("x")
+    captured = io.StringIO()  # IPOPT prints why a value is invalid, through CasADi, to Python's stdout
+    try:
+        with contextlib.redirect_stdout(captured):
+            ca.nlpsol("option_probe", "ipopt", {"x": x, "f": x**2},
+                      {"ipopt": {"print_level": 0, "sb": "yes", key: value}, "print_time": False})
+    except RuntimeError as exc:
+        return _ipopt_reason(key, value, str(exc), captured.getvalue())
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def _ipopt_option_names() -> tuple[str, ...]:
+    """Every option IPOPT documents, from its own listing (for "did you mean" only: names are checked by IPOPT)."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    listing = io.StringIO()
+    options = {"print_options_documentation": "yes", "print_advanced_options": "yes", "print_level": 5, "sb": "yes",
+               "max_iter": 0}
+    with contextlib.redirect_stdout(listing):
+        ca.nlpsol("option_list", "ipopt", {"x": x, "f": x**2}, {"ipopt": options, "print_time": False})(x0=1.0)
+    return tuple(re.findall(r"^(\w+)\s{2,}", listing.getvalue(), re.M))
+
+
+def _ipopt_reason(key: str, value: Any, error: str, printed: str) -> str:
+    if "No such IPOPT option" in error:
+        close = difflib.get_close_matches(key, _ipopt_option_names(), n=1)
+        return "not an IPOPT option" + (f" (did you mean {close[0]}?)" if close else " (see IPOPT's options reference)")
+    for check, kind in _IPOPT_TYPE.items():
+        if f'"{check}()" failed' in error:
+            return f"IPOPT expects {kind}, got {type(value).__name__} {fmt(value)}"
+    lines = [line.strip() for line in printed.splitlines()]
+    if "Valid Settings:" in lines:
+        start = lines.index("Valid Settings:") + 1
+        words = [line.split()[0] for line in lines[start:] if line and not line.startswith("Default")]
+        return f"IPOPT rejects {fmt(value)} (allowed: {', '.join(words)})"
+    for line in lines:
+        interval = re.fullmatch(r"(\S+ <=?) \(.*\) (<=? \S+)", line)  # IPOPT's "0 < (1e-08) <= +inf"
+        if interval:
+            return f"IPOPT rejects {fmt(value)} (allowed: {interval[1]} {key} {interval[2]})"
+    return f"IPOPT rejects {fmt(value)}"
 
 
 def parse_config(table: dict, source: str = "") -> Config:
@@ -390,5 +657,3 @@ def load_config(path: str | Path) -> Config:
 def replace_section(cfg: Config, section: str, **changes: Any) -> Config:
     """A copy of `cfg` with fields of one section changed (tests and benchmarks use this)."""
     return dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **changes)})
-
-
