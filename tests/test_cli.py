@@ -25,6 +25,11 @@ def _write(tmp_path: Path, text: str) -> Path:
     ('[[gait.phases]]\nswing_leg = 1\nduration_s = 0.0\n[[gait.phases]]\nswing_leg = 2\nduration_s = 2.0\n'
      '[[gait.phases]]\nswing_leg = 3\nduration_s = 2.0\n', "gait.phases[0].duration_s"),
     ('[gait]\nfootholds_m = [[0.09, 0.05], [-0.25, 0.05], [0.01, -0.11]]\n', "gait.footholds_m[1]"),
+    ('[[gait.phases]]\nswing_leg = 1\n[[gait.phases]]\nswing_leg = 2\nduration_s = 2.0\n', "gait.phases[0].duration_s"),
+    ('gaits = []\n', "experiment.gaits"),
+    ('[ocp.ipopt]\nmax_iterr = 5\n', "ocp.ipopt.max_iterr"),
+    ('[ocp]\nnodes_per_phase = 2000\n', "ocp.nodes_per_phase"),
+    ('[robot]\nurdf = "no_such.urdf"\n', "robot.urdf"),
 ])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, text, field):
     results = tmp_path / "results"
@@ -101,3 +106,75 @@ max_iter = 200
     # units (N·m per |d|·weight), not in metres, so it lands near, not on, that figure (28–30 mm for N = 3–10)
     assert 0.0279 * 0.8 < optimal["diagnosis"]["shortfalls"][0]["zmp_shortfall_m"] < 0.0279 * 1.2
     assert not (out / "trajectory_optimal.npz").exists() and (out / "trajectory_baseline.npz").exists()
+    assert "iter    objective" in (out / "ipopt.log").read_text()  # print_level 0 on the console, 5 in the file
+
+
+# --- issue 10 ---------------------------------------------------------------------------------------------
+
+
+def _no_run(monkeypatch):
+    def run(*_args, **_kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(cli, "run_experiment", run)
+
+
+def _bad_folders(tmp_path: Path) -> list[Path]:
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder\n")
+    named = tmp_path / "named"
+    (named / "paper_baseline").parent.mkdir()
+    (named / "paper_baseline").write_text("a file where the results folder goes\n")
+    folders = [a_file, a_file / "below", named, Path("/proc/no_such_process/results")]
+    if Path("/sys/kernel").is_dir():
+        folders.append(Path("/sys/kernel/results"))
+    return folders
+
+
+@pytest.mark.parametrize("which", range(5))
+def test_an_unusable_results_dir_exits_2_before_any_work(tmp_path, capsys, monkeypatch, which):
+    folders = _bad_folders(tmp_path)
+    if which >= len(folders):
+        pytest.skip("no /sys here")
+    _no_run(monkeypatch)
+    status = cli.main(["run", str(BASELINE), "--results-dir", str(folders[which]), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == experiment.EXIT_BAD_INPUT
+    assert len(err) == 1 and err[0].startswith("tripod-opt: --results-dir: ") and str(BASELINE) not in err[0], err
+    assert not (tmp_path / "a_file" / "below").exists()
+
+
+def test_the_results_dir_check_leaves_nothing_behind(tmp_path, monkeypatch):
+    seen = []
+    monkeypatch.setattr(cli, "run_experiment", lambda cfg, root, log: seen.append(sorted(tmp_path.rglob("*"))) or 0)
+    assert cli.main(["run", str(BASELINE), "--results-dir", str(tmp_path / "new" / "deep"), "--quiet"]) == 0
+    assert seen == [[]]  # the folders it made to try are gone again
+
+
+def test_an_unreadable_config_names_its_path_once(tmp_path, capsys):
+    folder = tmp_path / "adir.toml"
+    folder.mkdir()
+    assert cli.main(["check", str(folder)]) == experiment.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.count(str(folder)) == 1 and "cannot read" in err, err
+
+
+@pytest.mark.parametrize("name", ["..", ".", "a/b", ""])
+def test_check_refuses_a_name_that_is_no_folder(tmp_path, capsys, name):
+    path = _write(tmp_path, f'[experiment]\nname = "{name}"\n')
+    assert cli.main(["check", str(path)]) == experiment.EXIT_BAD_INPUT
+    assert ": experiment.name: " in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("flags", "text", "level"), [
+    ([], "", 0),  # quiet by default
+    (["--verbose"], "", None),  # the package's default (5) reaches the console
+    ([], "[ocp.ipopt]\nprint_level = 3\n", 3),  # the config's own choice wins
+    (["--verbose"], "[ocp.ipopt]\nprint_level = 3\n", 3),
+])
+def test_ipopt_is_quiet_on_the_console_unless_asked(tmp_path, monkeypatch, flags, text, level):
+    seen = []
+    monkeypatch.setattr(cli, "run_experiment", lambda cfg, root, log: seen.append(cfg.ocp.ipopt) or 0)
+    path = _write(tmp_path, '[experiment]\nname = "talk"\n' + text)
+    assert cli.main(["run", str(path), "--results-dir", str(tmp_path / "results"), *flags]) == 0
+    assert seen[0].get("print_level") == level

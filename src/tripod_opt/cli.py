@@ -7,24 +7,53 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from tripod_opt.config import ConfigError, load_config
+from tripod_opt.config import Config, ConfigError, load_config
 from tripod_opt.experiment import EXIT_BAD_INPUT, Log, prepare, run_experiment
 from tripod_opt.model.kinematics import UnreachableError
+from tripod_opt.outputs.results import ResultsFolderError, check_results_folder
 
 
 def get_argument_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tripod-opt", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run an experiment and write results/<experiment>/")
-    run.add_argument("config", type=Path, help="experiment TOML file (see experiments/)")
+    run.add_argument("config", type=Path, help="experiment TOML file (see experiments/, docs/configuration.md)")
     run.add_argument("--results-dir", type=Path, default=Path("results"), help="parent folder of the results")
-    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    talk = run.add_mutually_exclusive_group()
+    talk.add_argument("--quiet", action="store_true", help="no progress lines")
+    talk.add_argument("--verbose", action="store_true",
+                      help="IPOPT's iteration tables on the console too (they are always in ipopt.log)")
     check = sub.add_parser("check", help="validate an experiment file without running it")
     check.add_argument("config", type=Path)
     from tripod_opt.study.command import add_sweep_arguments  # the study layer sits above experiment, beside cli
 
     add_sweep_arguments(sub.add_parser("sweep", help="run a design study on Dask and write results/<study>/"))
     return parser
+
+
+def console_ipopt(cfg: Config, verbose: bool) -> Config:
+    """IPOPT silent on the console unless `verbose` or the config's own `print_level` asks otherwise; ipopt.log
+    in the results folder has its own level (5), so the tables are never lost."""
+    if verbose:
+        return cfg
+    return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt={"print_level": 0, **cfg.ocp.ipopt}))
+
+
+def check_robot_file(cfg: Config) -> None:
+    """A missing URDF named as its field; the loader's FileNotFoundError would be blamed on the config file's
+    path, like any other missing file of the run."""
+    path = cfg.urdf_path()
+    if path is not None and not path.is_file():
+        raise ConfigError("robot.urdf", f"no such file: {path}")
+
+
+def error_line(config: Path, exc: Exception) -> str:
+    """The one line of a bad input: the file, then the field (once: a file that cannot be read is the field)."""
+    if isinstance(exc, ResultsFolderError):
+        return f"tripod-opt: --results-dir: {exc}"
+    if isinstance(exc, ConfigError) and exc.field == str(config):
+        return f"tripod-opt: {exc}"
+    return f"tripod-opt: {config}: {exc}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,16 +64,16 @@ def main(argv: list[str] | None = None) -> int:
 
             return sweep_main(args)
         cfg = load_config(args.config)
+        check_robot_file(cfg)
         if args.command == "check":
             prepare(cfg)
             print(f"{args.config}: ok")
             return 0
-        if args.quiet:  # IPOPT's iteration log too, unless the config asks for it explicitly
-            cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt={"print_level": 0, **cfg.ocp.ipopt}))
+        check_results_folder(args.results_dir / cfg.experiment.name)
         log = Log(echo=None if args.quiet else print)
-        return run_experiment(cfg, args.results_dir, log)
-    except (ConfigError, UnreachableError, FileNotFoundError) as exc:
-        print(f"tripod-opt: {args.config}: {exc}", file=sys.stderr)
+        return run_experiment(console_ipopt(cfg, args.verbose), args.results_dir, log)
+    except (ConfigError, UnreachableError, ResultsFolderError) as exc:
+        print(error_line(args.config, exc), file=sys.stderr)
         return EXIT_BAD_INPUT
 
 

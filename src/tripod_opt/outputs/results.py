@@ -3,13 +3,18 @@
 Everything of a run goes into a hidden temporary folder beside
 `results/<experiment>/`; only when the run has finished is it renamed into
 place (replacing an older run), so a reader never sees a half-written folder.
+Files in the old folder that the package does not write (`PACKAGE_FILES`) are
+the user's: they are moved into the new folder, never deleted. Folders follow
+the umask, like the files in them.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import math
 import os
+import secrets
 import shutil
 import tempfile
 from contextlib import contextmanager
@@ -50,16 +55,83 @@ def write_trajectory(path: Path, analysis: GaitAnalysis) -> None:
 def staged_folder(final: Path):
     """Yield a temporary folder; on normal exit it replaces `final`, on error it is removed."""
     final.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+    staging = _new_folder(final)
     try:
         yield staging
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
-    old = None
-    if final.exists():
-        old = final.parent / f".{final.name}.old-{os.getpid()}"
-        os.replace(final, old)
+    _put_in_place(staging, final)
+
+
+# What a run writes (docs/model.md "Outputs"); anything else in a results folder is the user's.
+PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "*.png", "*.gif")
+
+
+def written_by_the_package(name: str) -> bool:
+    return any(fnmatch.fnmatchcase(name, pattern) for pattern in PACKAGE_FILES)
+
+
+def _new_folder(final: Path) -> Path:
+    """A new hidden folder beside `final`. os.mkdir applies the umask (tempfile.mkdtemp would make it 0700,
+    and the rename would carry that mode into results/)."""
+    while True:
+        path = final.parent / f".{final.name}.{secrets.token_hex(4)}"
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+
+
+def _put_in_place(staging: Path, final: Path) -> None:
+    """Rename `staging` to `final`, moving the user's files of an older `final` into it first."""
+    if not final.exists():
+        os.replace(staging, final)
+        return
+    for entry in final.iterdir():
+        if not written_by_the_package(entry.name) and not (staging / entry.name).exists():
+            os.replace(entry, staging / entry.name)  # same file system: a rename, nothing is copied
+    old = final.parent / f".{final.name}.old-{os.getpid()}"
+    os.replace(final, old)
     os.replace(staging, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+class ResultsFolderError(ValueError):
+    """`--results-dir` cannot hold the results folder; the message says which path and why."""
+
+
+def check_results_folder(final: Path) -> None:
+    """Raise ResultsFolderError unless a run could write `final` (results/<experiment>), before any solve.
+
+    Every folder missing on the way is made and a probe folder created in the parent, then all of it is
+    removed again: trying is the one test that knows about read-only mounts, /proc and /sys, permissions and
+    a file where a folder should be.
+    """
+    final = Path(final)
+    if final.exists() and not final.is_dir():
+        raise ResultsFolderError(f"{final} exists and is not a folder")
+    missing = []
+    parent = final.parent
+    while not parent.exists():
+        if parent.is_symlink():
+            raise ResultsFolderError(f"{parent} is a dangling symbolic link")
+        missing.append(parent)
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ResultsFolderError(f"{parent} is a file, not a folder")
+    made: list[Path] = []
+    try:
+        for folder in reversed(missing):
+            folder.mkdir()
+            made.append(folder)
+        os.rmdir(tempfile.mkdtemp(prefix=f".{final.name}.probe.", dir=final.parent))
+        if final.is_dir() and not os.access(final, os.W_OK | os.X_OK):  # the user's files move out of it
+            raise ResultsFolderError(f"{final} is not writable")
+    except OSError as exc:
+        where = exc.filename or final.parent
+        raise ResultsFolderError(f"{where}: cannot write a results folder there ({exc.strerror})") from None
+    finally:
+        for folder in reversed(made):
+            folder.rmdir()
