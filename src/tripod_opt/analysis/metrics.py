@@ -48,6 +48,17 @@ def zmp_min_margin_by_phase(gait: Gait, analysis: GaitAnalysis) -> dict[str, flo
     return out
 
 
+def zmp_min_margin_by_leg(gait: Gait, analysis: GaitAnalysis) -> dict[str, float]:
+    """The same minima keyed by swing leg ("leg_1", …): phase indices differ between schedules (the baseline's
+    three swings against an optimum with transfer phases), the legs do not."""
+    by_phase = zmp_min_margin_by_phase(gait, analysis)
+    out: dict[str, float] = {}
+    for phase in gait.swing_phases:
+        key = f"leg_{phase.swing_leg}"
+        out[key] = min(out.get(key, np.inf), by_phase[str(phase.index)])
+    return dict(sorted(out.items()))
+
+
 def gait_summary(gait: Gait, analysis: GaitAnalysis, solver: dict | None = None) -> dict:
     """The `summary.json` entry of one gait (docs/model.md "Outputs")."""
     t = analysis.traj.t
@@ -61,6 +72,7 @@ def gait_summary(gait: Gait, analysis: GaitAnalysis, solver: dict | None = None)
         "tau_sq_integral_N2m2s": trapezoid(tau_sq, t),
         "energy_J": trapezoid(power, t),
         "zmp_min_margin_m": zmp_min_margin_by_phase(gait, analysis),
+        "zmp_min_margin_by_leg_m": zmp_min_margin_by_leg(gait, analysis),
         "max_stance_slip_m": float(analysis.slip_m.max()),
         "max_base_residual": float(np.abs(analysis.torques.base_residual).max()),
         "solver": solver,
