@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import typing
 
 import pytest
@@ -277,3 +278,34 @@ def test_every_choice_of_the_tables_is_accepted_and_others_are_not():
                     assert exc.field.split("[")[0] != f"{section}.{name}", exc
                 node[name] = ["bogus"] if many else "bogus"
                 assert _error(table).field.split("[")[0] == f"{section}.{name}"
+
+
+def test_the_configuration_reference_is_rendered_from_the_dataclasses():
+    """docs/configuration.md is `configdoc.render()`; after changing config.py, regenerate it with
+    `python -m tripod_opt.configdoc docs/configuration.md`."""
+    from pathlib import Path
+
+    from tripod_opt import configdoc
+
+    committed = Path(__file__).resolve().parents[1] / "docs" / "configuration.md"
+    assert committed.read_text() == configdoc.render()
+    text = committed.read_text()
+    for cls, section in SECTIONS.items():  # every key of every table is in it, with its default
+        for f in dataclasses.fields(cls):
+            if not dataclasses.is_dataclass(typing.get_type_hints(cls)[f.name]):
+                assert f"| `{f.name}` | " in text.split(f"## `[{section}]`")[1], (section, f.name)
+    assert "## `[[gait.phases]]`" in text and "| `duration_s` | required |" in text
+
+
+@dataclasses.dataclass(frozen=True)
+class _HalfDocumented:
+    length_m: float = 1.0
+    """Documented."""
+    colour: str = "red"
+
+
+def test_a_field_without_a_docstring_cannot_reach_the_reference():
+    from tripod_opt import configdoc
+
+    with pytest.raises(ValueError, match="colour"):
+        configdoc.field_docs(_HalfDocumented)

@@ -209,8 +209,8 @@ class OcpConfig:
     """The optimal control problem: grid, transcription, solver."""
 
     nodes_per_phase: int = 20
-    """Collocation intervals per phase. The bound keeps the build in memory: it grows by about 11 MB per node
-    and phase (1.1 GB at 80 for three phases), so 200 is about 2.5 GB before IPOPT factorises anything."""
+    """Collocation intervals per phase. The bound keeps the build in memory: 1.1 GB was measured at 80 for three
+    phases, so 200 is about 2.5 GB before IPOPT factorises anything."""
     scheme: str = "hermite_simpson"
     """Transcription (ocp/transcription.py): "hermite_simpson" or "linear_acceleration"."""
     points_per_interval: int = 4
@@ -359,7 +359,7 @@ POSITIVE, NON_NEGATIVE = Bound(0.0, low_open=True), Bound(0.0)
 # The largest grid the build is known to fit in memory with room to spare (OcpConfig.nodes_per_phase).
 MAX_NODES_PER_PHASE = 200
 MAX_POINTS_PER_INTERVAL = 16
-_GRID_MEMORY = "the NLP's build needs about 11 MB per node and phase at 4 points per interval"
+_GRID_MEMORY = "the build's memory grows with nodes × points: about 11 MB per node and phase at 4 points"
 MAX_NAME_BYTES = 200  # staging names add a dot, a suffix and a pid to it; a file name may have 255 bytes
 
 BOUNDS: dict[type, dict[str, Bound]] = {
@@ -385,6 +385,20 @@ CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
                 "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference")},
     TrunkConfig: {"mode": ("paper", "free")},
     GripConfig: {"pad_shape": PAD_SHAPES},
+}
+
+# The rules `validate` checks in code of its own (shapes, sums, parity), as docs/configuration.md states them.
+RULES: dict[type, dict[str, str]] = {
+    ExperimentConfig: {"name": "a plain folder name", "gaits": "at least one, none twice"},
+    RobotConfig: {"knee_branch": "3 values, each 1 or -1", "urdf": "an existing file"},
+    GaitConfig: {"trunk_start_m": "(x, y)", "footholds_m": "3 × (x, y), reachable",
+                 "phases": "each leg swings exactly once"},
+    PhaseConfig: {"swing_leg": "0, 1, 2, 3",
+                  "duration_s": "> 0 for a swing (and >= 4 output.dt_s), >= 0 for a transfer"},
+    OcpConfig: {"points_per_interval": "even", "ipopt": "what IPOPT accepts"},
+    TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
+    WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
+    GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
 }
 
 SECTIONS: dict[type, str] = {}  # dataclass → its dotted table name, e.g. TrunkConfig → "ocp.trunk"
