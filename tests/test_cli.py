@@ -178,3 +178,10 @@ def test_ipopt_is_quiet_on_the_console_unless_asked(tmp_path, monkeypatch, flags
     path = _write(tmp_path, '[experiment]\nname = "talk"\n' + text)
     assert cli.main(["run", str(path), "--results-dir", str(tmp_path / "results"), *flags]) == 0
     assert seen[0].get("print_level") == level
+
+
+def test_a_huge_stride_is_reported_in_short_numbers(tmp_path, capsys):
+    path = _write(tmp_path, "[gait]\nstride_m = 1e300\n")
+    assert cli.main(["check", str(path)]) == experiment.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1e+300" in err[0] and len(err[0]) < 300, err

@@ -45,6 +45,12 @@ def fmt(value: Any) -> str:
     return repr(value) if isinstance(value, str) else str(value)
 
 
+def fixed(value: float, decimals: int) -> str:
+    """`value` with `decimals` decimals, as messages print lengths and times, but in %g form past a million
+    (a stride of 1e300 would print 300 digits)."""
+    return f"{value:.{decimals}f}" if abs(value) < 1e6 else f"{value:.4g}"
+
+
 @dataclass(frozen=True)
 class PhaseConfig:
     """One phase of the cycle, an entry of the `[[gait.phases]]` array; both keys are required."""

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from tripod_opt.config import fixed
 from tripod_opt.model.robot import LegGeometry, Robot, joint_cols
 
 
@@ -64,8 +65,9 @@ def inverse_kinematics(
     inner, outer = reach_bounds_m(leg)
     if not inner <= dist <= outer:
         raise UnreachableError(
-            f"leg {leg_number}: foothold ({foot_xy[0]:.4f}, {foot_xy[1]:.4f}) m is {dist * 1e3:.2f} mm from the hip,"
-            f" outside the reachable annulus [{inner * 1e3:.2f}, {outer * 1e3:.2f}] mm",
+            f"leg {leg_number}: foothold ({fixed(foot_xy[0], 4)}, {fixed(foot_xy[1], 4)}) m is"
+            f" {fixed(dist * 1e3, 2)} mm from the hip, outside the reachable annulus [{inner * 1e3:.2f},"
+            f" {outer * 1e3:.2f}] mm",
             leg=leg_number,
         )
     q2, q3 = ik_core(leg, pose, foot_xy, knee_sign)

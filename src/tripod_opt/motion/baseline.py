@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from tripod_opt.config import fixed
 from tripod_opt.model.kinematics import (
     UnreachableError,
     check_joint_limits,
@@ -104,6 +105,7 @@ def _check_reach(robot: Robot, traj: Trajectory) -> None:
             k = rows[bad[0]]
             foot = traj.footholds[k, i]
             raise UnreachableError(
-                f"leg {i + 1}: foothold ({foot[0]:.4f}, {foot[1]:.4f}) m is {dist[bad[0]] * 1e3:.2f} mm from the hip"
-                f" at t = {traj.t[k]:g} s, outside the reachable annulus [{inner * 1e3:.2f}, {outer * 1e3:.2f}] mm",
+                f"leg {i + 1}: foothold ({fixed(foot[0], 4)}, {fixed(foot[1], 4)}) m is {fixed(dist[bad[0]] * 1e3, 2)}"
+                f" mm from the hip at t = {traj.t[k]:g} s, outside the reachable annulus [{inner * 1e3:.2f},"
+                f" {outer * 1e3:.2f}] mm",
                 leg=i + 1)
