@@ -217,6 +217,8 @@ def test_the_grid_has_an_upper_bound_with_its_reason():
     assert err.field == "ocp.nodes_per_phase" and "<= 200" in err.reason and "MB" in err.reason
     assert parse_config({"ocp": {"nodes_per_phase": 200}}).ocp.nodes_per_phase == 200
     assert _error({"ocp": {"points_per_interval": 1000}}).field == "ocp.points_per_interval"
+    err = _error({"ocp": {"nodes_per_phase": 200, "points_per_interval": 16}})  # each within its own bound
+    assert err.field == "ocp.nodes_per_phase" and "9600 constraint points" in err.reason
 
 
 def test_huge_numbers_print_in_short_form():

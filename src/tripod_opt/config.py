@@ -215,8 +215,9 @@ class OcpConfig:
     """The optimal control problem: grid, transcription, solver."""
 
     nodes_per_phase: int = 20
-    """Collocation intervals per phase. The bound keeps the build in memory: 1.1 GB was measured at 80 for three
-    phases, so 200 is about 2.5 GB before IPOPT factorises anything."""
+    """Collocation intervals per phase. The NLP's build takes about 0.45 MB per constraint point (nodes × points
+    per interval × phases; 1.1 GB measured for 80 × 4 × 6): the bounds keep it near 2 GB before IPOPT factorises
+    anything (2000 nodes per phase would need about 20 GB: the build seemed to hang)."""
     scheme: str = "hermite_simpson"
     """Transcription (ocp/transcription.py): "hermite_simpson" or "linear_acceleration"."""
     points_per_interval: int = 4
@@ -362,10 +363,11 @@ class Bound:
 
 POSITIVE, NON_NEGATIVE = Bound(0.0, low_open=True), Bound(0.0)
 
-# The largest grid the build is known to fit in memory with room to spare (OcpConfig.nodes_per_phase).
+# The largest grids whose build fits in about 2 GB (OcpConfig.nodes_per_phase): 0.45 MB per constraint point.
 MAX_NODES_PER_PHASE = 200
 MAX_POINTS_PER_INTERVAL = 16
-_GRID_MEMORY = "the build's memory grows with nodes × points: about 11 MB per node and phase at 4 points"
+MAX_CONSTRAINT_POINTS = 4800  # 200 nodes × 4 points × 6 phases (the headline's transfer schedule)
+_GRID_MEMORY = "the build takes about 0.45 MB per constraint point"
 MAX_NAME_BYTES = 200  # staging names add a dot, a suffix and a pid to it; a file name may have 255 bytes
 
 BOUNDS: dict[type, dict[str, Bound]] = {
@@ -401,7 +403,8 @@ RULES: dict[type, dict[str, str]] = {
                  "phases": "each leg swings exactly once"},
     PhaseConfig: {"swing_leg": "0, 1, 2, 3",
                   "duration_s": "> 0 for a swing (and >= 4 output.dt_s), >= 0 for a transfer"},
-    OcpConfig: {"points_per_interval": "even", "ipopt": "what IPOPT accepts"},
+    OcpConfig: {"nodes_per_phase": f"× points_per_interval × phases <= {MAX_CONSTRAINT_POINTS}",
+                "points_per_interval": "even", "ipopt": "what IPOPT accepts"},
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
@@ -550,6 +553,11 @@ def validate(cfg: Config) -> None:
     o = cfg.ocp
     _require(o.points_per_interval % 2 == 0, "ocp.points_per_interval",
              f"must be an even number, got {o.points_per_interval}")
+    phases = sum(1 for p in g.phases if p.duration_s > 0)  # zero-length transfers are dropped
+    points = o.nodes_per_phase * o.points_per_interval * phases
+    _require(points <= MAX_CONSTRAINT_POINTS, "ocp.nodes_per_phase",
+             f"{o.nodes_per_phase} nodes × {o.points_per_interval} points per interval × {phases} phases = {points}"
+             f" constraint points, more than {MAX_CONSTRAINT_POINTS} ({_GRID_MEMORY})")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)
         _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}",
