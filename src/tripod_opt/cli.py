@@ -1,4 +1,8 @@
-"""Command line: `tripod-opt run EXPERIMENT.toml`, `tripod-opt sweep STUDY.toml` (and `tripod-opt check`)."""
+"""Command line: `tripod-opt run EXPERIMENT.toml`, `tripod-opt sweep STUDY.toml` (and `tripod-opt check`).
+
+Exit statuses of `run`: 0 ok, 1 no optimum (diagnosed when infeasible), 2 bad input, 4 a configured limit
+broken between the optimiser's points, 130 interrupted (experiment.py's docstring, README "Exit statuses").
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import sys
 from pathlib import Path
 
 from tripod_opt.config import ConfigError, load_config
-from tripod_opt.experiment import EXIT_BAD_INPUT, Log, prepare, run_experiment
+from tripod_opt.experiment import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Log, prepare, run_experiment
 from tripod_opt.model.kinematics import UnreachableError
 
 
@@ -46,6 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, UnreachableError, FileNotFoundError) as exc:
         print(f"tripod-opt: {args.config}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # the staging folder is gone already (results.staged_folder), the old results kept
+        print(f"tripod-opt: {args.config}: interrupted; nothing written", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -3,9 +3,29 @@
 `prepare` does every check that can fail on bad input (robot file, footholds
 reachable at every phase switch) before any solve; `run_experiment` then
 computes the gaits and writes `results/<experiment>/` whole, through
-`results.staged_folder`. An OCP that IPOPT cannot solve is a finished run
-with a diagnosis (summary.json says which constraint family, phase, time and
-amount), and exit status 1; bad input is exit status 2 with nothing written.
+`results.staged_folder`.
+
+Exit statuses (`tripod-opt run`; README "Exit statuses"):
+
+- 0 (`EXIT_OK`): every gait computed, every configured limit held on the
+  fine and the output grid (`checks.verify.verify_limits`).
+- 1 (`EXIT_UNSOLVED`): no optimum; a finished run whose summary.json says why.
+  When IPOPT reports the problem infeasible (`problem.INFEASIBLE`), with a
+  diagnosis from the elastic re-solve (which constraint family, phase, time
+  and amount); when an iteration or time limit ended IPOPT (`problem.CAPPED`)
+  or it failed numerically, with the status, the iterations, the objective
+  and the constraint violation reached, and no diagnosis: a cap is not a
+  conflict of constraints.
+- 2 (`EXIT_BAD_INPUT`): bad input, one line naming the field, nothing written.
+- 4 (`EXIT_LIMIT_BROKEN`): an optimum whose motion breaks a configured limit
+  (ZMP margin, reach, joint, velocity or torque limits, trunk box, grip) by
+  more than 1e-6 in SI units on the fine or the output grid, the points
+  between the optimiser's constraint points. The results are written, the
+  broken limits flagged in summary.json (`limits`), report.md and on stderr;
+  the grid is not refined automatically: a finer `ocp.nodes_per_phase` or a
+  larger point buffer is the user's choice.
+- 130 (`EXIT_INTERRUPTED`): Ctrl-C. IPOPT stops at once, nothing is written
+  and the previous results folder is left as it was.
 """
 
 from __future__ import annotations
@@ -23,7 +43,7 @@ from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.checks.diagnose import Diagnosis, diagnose
 from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
-from tripod_opt.checks.verify import verification_summary, verify_solution
+from tripod_opt.checks.verify import LIMIT_TOL, limits_summary, limits_text, verification_summary, verify_limits
 from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
@@ -37,7 +57,9 @@ from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.report import report_markdown
 from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
 
-EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_UNSOLVED, EXIT_BAD_INPUT, EXIT_LIMIT_BROKEN = 0, 1, 2, 4
+EXIT_INFEASIBLE = EXIT_UNSOLVED  # the older name: every run without an optimum, diagnosed or not
+EXIT_INTERRUPTED = 130  # the shell's status for a command ended by SIGINT
 
 
 class Log:
@@ -101,12 +123,18 @@ class OptimalRun:
     entry: dict  # the summary.json entry of the optimum
     analysis: GaitAnalysis | None  # None when the OCP was not solved
     simulations: tuple[SimulationResult, SimulationResult] | None  # open loop, restarted; None if switched off
-    diagnosis: Diagnosis | None  # only when the OCP was not solved
+    diagnosis: Diagnosis | None  # only when IPOPT reported the OCP infeasible
     result: OcpResult | None = None  # the solver's result: x and multipliers, a warm start for a neighbour
+    limits_broken: bool = False  # the optimum breaks a configured limit on the fine or the output grid
 
     @property
     def solved(self) -> bool:
         return self.analysis is not None
+
+    @property
+    def message(self) -> str:
+        """Why there is no optimum (the diagnosis, or what ended IPOPT); empty when solved."""
+        return self.entry.get("diagnosis_text") or self.entry.get("failure", {}).get("text", "")
 
 
 def best_of_k(ocp: GaitOcp, first: OcpResult, cfg: Config, log: Log) -> tuple[OcpResult, dict | None]:
@@ -133,6 +161,28 @@ def iteration_lines(log: Log, every: int = 5) -> Callable[[Iteration], None]:
             log(f"IPOPT iteration {it.number:3d}: objective {it.objective:.6g} (1 = baseline), largest row "
                 f"violation {it.violation:.1e}, {it.elapsed_s:.2f} s")
     return report
+
+
+def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
+    """What ended an unsolved, not infeasible, solve: status, iterations, objective and violation reached."""
+    violated = sorted(((v, k) for k, v in result.worst_violation.items() if v > LIMIT_TOL), reverse=True)
+    units = {f.name: f.unit for f in ocp.families}
+    worst = ", ".join(f"{k} {v:.3g} {units.get(k, '')}".rstrip() for v, k in violated[:3]) or "none"
+    row_violation = ocp.row_violation(result.x)
+    if result.outcome == "capped":
+        cap = {"Maximum_Iterations_Exceeded": f"its iteration limit (max_iter = {ocp.ipopt_options()['max_iter']})",
+               "Maximum_CpuTime_Exceeded": "its CPU time limit (max_cpu_time)",
+               "Maximum_WallTime_Exceeded": "its wall time limit (max_wall_time)"}[result.status]
+        what = f"IPOPT stopped at {cap}"
+        advice = "not a conflict of constraints: raise the limit under [ocp.ipopt], or start elsewhere"
+    else:
+        what = f"IPOPT ended with {result.status}"
+        advice = "a numerical failure, not a report of infeasibility: no diagnosis"
+    text = (f"no optimum: {what} after {result.iterations} iterations; objective {result.objective:.6g} "
+            f"(1 = baseline), largest row violation {row_violation:.2e} (scaled rows), worst at the constraint "
+            f"points: {worst}; {advice}")
+    return {"outcome": result.outcome, "status": result.status, "iterations": result.iterations,
+            "objective": result.objective, "row_violation": row_violation, "text": text}
 
 
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
@@ -163,19 +213,30 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
              "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
     if starts is not None:
         entry["starts"] = starts
-    if not result.success:
+    entry["solver"]["outcome"] = result.outcome
+    if result.outcome == "infeasible":
         diagnosis = diagnose(ocp, progress=log)
         text = diagnosis.text()
         log.error(text)
         entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
         return OptimalRun(entry, None, None, diagnosis, result)
+    if not result.success:
+        entry["failure"] = failure_entry(ocp, result)
+        log.error(entry["failure"]["text"])
+        return OptimalRun(entry, None, None, None, result)
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
-    log("verifying on a grid 10x finer than the collocation grid")
-    entry["verification"] = verification_summary(verify_solution(ocp, result.x, refine=10))
+    log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
+        f"({cfg.output.dt_s:g} s)")
+    verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
+    entry["verification"] = verification_summary(verification.checks)
+    entry["limits"] = limits_summary(verification)
+    if verification.broken:
+        log.error(limits_text(verification.broken))
+    broken = bool(verification.broken)
     if not cfg.output.simulate:
-        return OptimalRun(entry, analysis, None, None, result)
+        return OptimalRun(entry, analysis, None, None, result, broken)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     motion = functools.partial(ocp.trajectory, result.x)
@@ -183,7 +244,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     restarted = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt, restart_s=0.1)
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return OptimalRun(entry, analysis, (open_loop, restarted), None, result)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -210,7 +271,9 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             if optimal.analysis is not None:
                 runs["optimal"] = (prep.gait, optimal.analysis)
             else:
-                status = EXIT_INFEASIBLE
+                status = EXIT_UNSOLVED
+            if optimal.limits_broken:
+                status = EXIT_LIMIT_BROKEN
         log("grip on the wall: least adhesion of every sample, for the [grip] pad and for point feet")
         grips = {name: grip_entry(prep.robot, gait, analysis, cfg.grip) for name, (gait, analysis) in runs.items()}
         for name, (_, entry) in grips.items():
@@ -242,6 +305,7 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
         log(f"writing {len(jobs)} figures" + (" and the animations" if cfg.output.animation else ""))
         draw_all(jobs)
+        summary["exit_status"] = status
         write_json(out / "summary.json", summary)
         (out / "report.md").write_text(report_markdown(summary))
         log(f"results in {final}/")

@@ -9,6 +9,12 @@ penalty: for ρ above the multipliers, slack stays zero wherever the original
 problem is feasible. The (family, phase) pairs left with slack are the
 diagnosis. Families marked `hard` (the dynamics) stay exact: they are
 physics, not a requirement that could be given up.
+A (family, phase) pair is named only when some of its rows are violated by
+more than SLACK_TOL (scaled) at the elastic optimum: slack left on rows that
+all hold is not a shortfall (an elastic solve that stopped early leaves some).
+`run_optimal` asks for a diagnosis only when IPOPT reported the problem
+infeasible (`problem.INFEASIBLE`); the elastic solve gets at least IPOPT's
+default iteration limit, whatever cap the config set for the original.
 For the ZMP family the shortfall is also given in metres: the required margin
 minus the smallest margin of the elastic motion at the constraint points. It
 can be read against the baseline's ZMP figure.
@@ -16,15 +22,17 @@ can be read against the baseline's ZMP figure.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import asdict, dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from tripod_opt.analysis.stability import zmp_on_support_line
+from tripod_opt.config import Config
 from tripod_opt.ocp.channels import sparse_dm
 from tripod_opt.ocp.constraints import ConstraintBlock, Zmp
-from tripod_opt.ocp.problem import GaitOcp, Rows, Variables
+from tripod_opt.ocp.problem import DEFAULT_IPOPT, SUCCESS, GaitOcp, Rows, Variables
 
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
 ELASTIC_PENALTY = 1e3  # per unit of scaled slack, against an objective normalised to ≈ 1
@@ -76,10 +84,11 @@ class Diagnosis:
         return {"elastic_status": self.status, "shortfalls": [asdict(s) for s in self.shortfalls]}
 
     def text(self) -> str:
+        unsolved = "" if self.status in SUCCESS else f" (the elastic re-solve itself ended with {self.status})"
         if not self.shortfalls:
             return ("infeasibility diagnosis: the elastic problem needs no slack"
-                    " (the failure is numerical, not a conflict of constraints)")
-        lines = ["infeasibility diagnosis (elastic re-solve): constraints that cannot all hold:"]
+                    f" (the failure is numerical, not a conflict of constraints){unsolved}")
+        lines = [f"infeasibility diagnosis (elastic re-solve){unsolved}: constraints that cannot all hold:"]
         for s in self.shortfalls:
             extra = f", ZMP margin short by {s.zmp_shortfall_m * 1e3:.2f} mm" if s.zmp_shortfall_m is not None else ""
             lines.append(
@@ -107,11 +116,21 @@ def _point_zmp_margins(ocp: GaitOcp, x: np.ndarray) -> dict[int, float]:
     return out
 
 
-def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
-    """Re-solve `ocp`'s problem elastically and report the rows that need slack, by family and phase."""
+def elastic_config(cfg: Config, ipopt: dict | None = None) -> Config:
+    """`cfg` for the elastic solve: IPOPT's options with at least the default iteration limit, then `ipopt`."""
+    options = dict(cfg.ocp.ipopt)
+    options["max_iter"] = max(int(options.get("max_iter", 0)), DEFAULT_IPOPT["max_iter"])
+    options.update(ipopt or {})
+    return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt=options))
+
+
+def diagnose(ocp: GaitOcp, progress=print, ipopt: dict | None = None) -> Diagnosis:
+    """Re-solve `ocp`'s problem elastically and report the rows that need slack, by family and phase.
+
+    `ipopt` overrides IPOPT's options of the elastic solve (after `elastic_config`)."""
     progress("diagnosing: solving the elastic problem (every constraint family relaxed with a penalised slack)")
     relaxation = Elastic()
-    elastic = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge, relaxation=relaxation,
+    elastic = GaitOcp(ocp.robot, ocp.gait, elastic_config(ocp.cfg, ipopt), bridge=ocp.bridge, relaxation=relaxation,
                       catalogue=tuple(type(f) for f in ocp.families))
     result = elastic.solve()
     found: dict[tuple[str, int], Shortfall] = {}
@@ -123,7 +142,9 @@ def diagnose(ocp: GaitOcp, progress=print) -> Diagnosis:
         for phase, amount in zip(phases, np.ravel(slack)):
             if amount <= SLACK_TOL:
                 continue
-            rows = (block.phase == phase) & (excess > 0)
+            rows = (block.phase == phase) & (excess / block.scale > SLACK_TOL)
+            if not rows.any():  # slack on rows that hold: not a shortfall
+                continue
             k = int(np.argmax(np.where(block.phase == phase, excess, -np.inf)))
             key = (block.family, int(phase))
             entry = Shortfall(block.family, int(phase), ocp.gait.phases[int(phase)].swing_leg, int(rows.sum()),

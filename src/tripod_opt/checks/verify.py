@@ -38,6 +38,17 @@ Extra checks, not families of the NLP:
 
 Violations are physical: a family's worst violation is max(lower − value,
 value − upper) over its rows in the family's own unit, 0 when satisfied.
+
+Configured limits (`verify_limits`): every enforced inequality limit — the ZMP
+margin, the reach annulus, joint, velocity and torque limits, the trunk box
+and the grip — on two grids: the fine grid above and the output grid (the
+`output.dt_s` samples that trajectory_<gait>.npz, the figures and
+`zmp_min_margin_m` are made of). Each is reported in its own unit: the ZMP
+margin as the smallest margin in mm beside the required one, the reach as the
+hip-to-foot distance in mm beyond the annulus (not its square). A limit is
+broken when it is exceeded by more than `LIMIT_TOL` = 1e-6 in SI units
+(1 µm, 1 µrad, 1 µrad/s, 1 µN·m, 1 µN); the run then exits with status 4
+(`experiment.EXIT_LIMIT_BROKEN`).
 """
 
 from __future__ import annotations
@@ -53,13 +64,16 @@ from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.stability import trajectory_zmp
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
-from tripod_opt.motion.trajectory import Trajectory
-from tripod_opt.ocp.constraints import ConstraintBlock, ConstraintFamily, Zmp, is_enabled
+from tripod_opt.motion.trajectory import Trajectory, phase_labels, sample_times
+from tripod_opt.ocp.constraints import ConstraintBlock, ConstraintFamily, Reach, Zmp, is_enabled
 from tripod_opt.ocp.points import Points, TrunkEnds
 from tripod_opt.ocp.problem import GaitOcp
 
 SWITCH_EPS_S = 1e-12  # the ending phase is evaluated this much before its end
 EXTRA_UNITS = {"stance_slip": "m", "zmp_margin": "m", "continuity": "m, rad, m/s, rad/s"}
+LIMIT_TOL = 1e-6  # SI units of each limit: beyond this a configured limit counts as broken
+LIMIT_FAMILIES = ("zmp", "reach", "joint_limits", "velocity_limits", "torque_limits", "trunk_bounds", "grip")
+DISPLAY = {"zmp_margin": ("mm", 1e3), "reach": ("mm", 1e3)}  # limit → (unit shown, factor from SI)
 
 Motion = Callable[[np.ndarray], Trajectory]
 
@@ -236,3 +250,119 @@ def verification_summary(checks: dict[str, FamilyCheck]) -> dict:
                "enforced": c.enforced}
         for name, c in checks.items()
     }
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """One configured limit on one grid: how far beyond it the motion goes (SI units; ≤ 0 when held)."""
+
+    limit: str  # "zmp_margin", or the family name
+    grid: str  # "fine" (refine × the collocation grid) or "output" (the output.dt_s samples)
+    excess: float  # worst amount beyond the limit, SI (`unit`); negative: held with that much to spare
+    unit: str
+    phase: int
+    swing_leg: int
+    time_s: float
+    label: str
+    required_m: float | None = None  # ZMP: the configured margin
+    reached_m: float | None = None  # ZMP: the smallest margin on the grid
+
+    @property
+    def broken(self) -> bool:
+        return not self.excess <= LIMIT_TOL  # NaN (an undefined ZMP) is broken
+
+    def as_dict(self) -> dict:
+        unit, factor = DISPLAY.get(self.limit, (self.unit, 1.0))
+        out = {"limit": self.limit, "grid": self.grid, "broken": self.broken, "excess": self.excess * factor,
+               "unit": unit, "phase": self.phase, "swing_leg": self.swing_leg, "time_s": self.time_s,
+               "rows": self.label}
+        if self.required_m is not None:
+            out.update(required=self.required_m * factor, reached=self.reached_m * factor)
+        return out
+
+    def text(self) -> str:
+        unit, factor = DISPLAY.get(self.limit, (self.unit, 1.0))
+        where = f"in phase {self.phase} (swing leg {self.swing_leg or 'none'}) at t = {self.time_s:.3f} s"
+        grid = "the output grid (output.dt_s)" if self.grid == "output" else "the fine grid"
+        if self.required_m is not None:
+            what = (f"smallest ZMP margin {self.reached_m * factor:.3f} {unit} against {self.required_m * factor:g} "
+                    f"{unit} required")
+        else:
+            what = f"{self.label} beyond its limit by {self.excess * factor:.3g} {unit}"
+        return f"{self.limit} on {grid}: {what}, {where}"
+
+
+def _from_family_check(limit: str, check: FamilyCheck, gait: Gait, grid: str, **extra) -> LimitCheck:
+    return LimitCheck(limit, grid, check.worst_excess, check.unit, check.phase, gait.phases[check.phase].swing_leg,
+                      check.time_s, check.label, **extra)
+
+
+def _reach_distance(family: Reach, points: Points, gait: Gait, grid: str) -> LimitCheck:
+    """The reach rows (distance²) as a distance: √value beyond [√lower, √upper], in m."""
+    excess, phase, time, labels = [], [], [], []
+    for block in family.exact().all_blocks(points):
+        value = np.sqrt(np.maximum(np.array(block.expr, dtype=float).ravel(), 0.0))
+        excess.append(np.maximum(np.sqrt(block.lower) - value, value - np.sqrt(block.upper)))
+        phase.append(block.phase)
+        time.append(block.time_s)
+        labels.extend([block.label.replace("distance²", "distance")] * block.size)
+    check = _check(family.name, _cat(excess), _cat(phase), _cat(time), labels, True, "m")
+    return _from_family_check(family.name, check, gait, grid)
+
+
+def limit_checks(families: Iterable[ConstraintFamily], enabled: set[str], checks: dict[str, FamilyCheck],
+                 grid: FineGrid, gait: Gait, grid_name: str) -> tuple[LimitCheck, ...]:
+    """The enforced limits among `families` from the checks `verify_motion` made on `grid`."""
+    out = []
+    for family in families:
+        if family.name not in enabled or family.name not in LIMIT_FAMILIES:
+            continue
+        if isinstance(family, Zmp):
+            check = checks.get("zmp_margin")
+            if check is not None and check.points:
+                out.append(_from_family_check("zmp_margin", check, gait, grid_name, required_m=family.margin_m,
+                                              reached_m=family.margin_m - check.worst_excess))
+        elif isinstance(family, Reach):
+            out.append(_reach_distance(family, grid.points, gait, grid_name))
+        elif checks[family.name].points:
+            out.append(_from_family_check(family.name, checks[family.name], gait, grid_name))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """A solution's fine-grid checks (`verify_solution`) and its configured limits on both grids."""
+
+    checks: dict[str, FamilyCheck]
+    limits: tuple[LimitCheck, ...]
+
+    @property
+    def broken(self) -> tuple[LimitCheck, ...]:
+        return tuple(limit for limit in self.limits if limit.broken)
+
+
+def verify_limits(ocp: GaitOcp, x: np.ndarray, output_dt_s: float, refine: int = 10) -> Verification:
+    """`verify_solution`, and every enforced limit on the fine grid and on the output grid."""
+    enabled = {f.name for f in ocp.families if is_enabled(ocp.cfg, f)}
+    motion = functools.partial(ocp.trajectory, x)
+    checks, fine = verify_motion(ocp.robot, ocp.gait, ocp.families, enabled, motion, *fine_grid_times(ocp, refine))
+    checks["continuity"] = _continuity(ocp, x)
+    limits = limit_checks(ocp.families, enabled, checks, fine, ocp.gait, "fine")
+    t = sample_times(ocp.gait, output_dt_s)
+    limited = [f for f in ocp.families if f.name in enabled and f.name in LIMIT_FAMILIES]
+    out_checks, output = verify_motion(ocp.robot, ocp.gait, limited, enabled, motion, t, phase_labels(ocp.gait, t)[0])
+    return Verification(checks, limits + limit_checks(limited, enabled, out_checks, output, ocp.gait, "output"))
+
+
+def limits_summary(verification: Verification) -> dict:
+    """JSON-ready: whether every configured limit held on both grids, which broke, and every check."""
+    return {"held": not verification.broken, "tolerance_si": LIMIT_TOL,
+            "broken": [f"{c.limit} ({c.grid} grid)" for c in verification.broken],
+            "checks": [c.as_dict() for c in verification.limits]}
+
+
+def limits_text(broken: Iterable[LimitCheck]) -> str:
+    """The lines a run prints on stderr when configured limits are broken."""
+    lines = [f"configured limits broken (by more than {LIMIT_TOL:g} in SI units):"]
+    lines += [f"  {c.text()}" for c in broken]
+    return "\n".join(lines)

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -64,6 +66,9 @@ DEFAULT_IPOPT = {
     "mu_strategy": "adaptive",
 }
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+# IPOPT's own verdict that the rows cannot all hold (locally): the only statuses the elastic diagnosis is for
+INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
+CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
 
 
 @dataclass
@@ -167,6 +172,23 @@ class OcpResult:
         """IPOPT was stopped from outside (an iteration callback asked it to), not by its own criteria."""
         return self.status == "User_Requested_Stop"
 
+    @property
+    def outcome(self) -> str:
+        """What the status means for the run: "solved", "infeasible" (IPOPT found the rows cannot all hold),
+        "capped" (an iteration or time limit ended it), "stopped" (asked from outside) or "failed" (numerical)."""
+        if self.success:
+            return "solved"
+        if self.status in INFEASIBLE:
+            return "infeasible"
+        if self.status in CAPPED:
+            return "capped"
+        return "stopped" if self.stopped else "failed"
+
+    @property
+    def max_row_violation(self) -> float:
+        """Largest physical violation over the families at the constraint points (0 when all hold)."""
+        return max(self.worst_violation.values(), default=0.0)
+
 
 @dataclass(frozen=True)
 class Iteration:
@@ -207,6 +229,8 @@ class _IterationHook(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
+        if _SigintDuringSolve.pending:  # Ctrl-C arrived while no Python callback ran: stop at this iteration
+            return [1]
         if self.progress is not None:
             violation = float("nan")
             if self.bounds is not None and self.sizes["g"]:
@@ -215,6 +239,40 @@ class _IterationHook(ca.Callback):
             self.progress(Iteration(self.count - 1, float(arg[1]), max(violation, 0.0),
                                     time.perf_counter() - self.started))
         return [1 if self.should_stop is not None and self.should_stop() else 0]
+
+
+class _SigintDuringSolve:
+    """Ctrl-C during `solve`: IPOPT ends at once and the solve raises KeyboardInterrupt after it returns.
+
+    Python's default handler raises KeyboardInterrupt wherever Python code runs; during a solve that is inside
+    one of CasADi's callbacks (the bridge, the lifted route's derivatives, the iteration hook), where CasADi
+    turns it into an evaluation error: IPOPT gives up (NonIpopt_Exception_Thrown) and the interrupt would be
+    lost, reported as a failed solve. This handler raises the same way and records that it did, so `solve`
+    re-raises once IPOPT has returned. Installed only over Python's default handler in the main thread: a
+    process that ignores SIGINT (a Dask worker) keeps ignoring it.
+    """
+
+    pending = False  # a SIGINT arrived during the current solve
+
+    def __enter__(self) -> _SigintDuringSolve:
+        type(self).pending = False
+        self.previous = None
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    @classmethod
+    def _handle(cls, signum, frame) -> None:
+        cls.pending = True
+        raise KeyboardInterrupt
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        pending, type(self).pending = type(self).pending, False
+        if pending and kind is None:
+            raise KeyboardInterrupt
 
 
 class GaitOcp:
@@ -591,7 +649,8 @@ class GaitOcp:
               should_stop: Callable[[], bool] | None = None) -> OcpResult:
         """Solve with IPOPT from the warm start of the problem, or from `warm` (a result of the same NLP shape:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
-        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). The solver is built on the
+        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). Ctrl-C ends IPOPT at once and
+        raises KeyboardInterrupt here (`_SigintDuringSolve`), never a result. The solver is built on the
         first call and reused by the next ones (also by `with_config` copies)."""
         options = self._options(warm=warm is not None)
         start_args = {"x0": self.x0}
@@ -605,7 +664,8 @@ class GaitOcp:
             hook.bounds, hook.started = (self.lbg, self.ubg), time.perf_counter()
         self.bridge.stats.reset()
         start = time.perf_counter()
-        sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
+        with _SigintDuringSolve():
+            sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -624,6 +684,13 @@ class GaitOcp:
             lam_x=np.array(sol["lam_x"]).ravel(),
             lam_g=np.array(sol["lam_g"]).ravel(),
         )
+
+    def row_violation(self, x: np.ndarray) -> float:
+        """Largest violation of a row's bounds at x, in the scaled rows IPOPT sees (the iteration lines' figure)."""
+        if not self.g.numel():
+            return 0.0
+        g = self.values(x, self.g, key="rows")[0].ravel()
+        return float(max(np.max(np.maximum(self.lbg - g, g - self.ubg)), 0.0))
 
     def cost_terms(self, x: np.ndarray) -> dict[str, float]:
         values = self.values(x, self._term_exprs, key="terms")[0].ravel()

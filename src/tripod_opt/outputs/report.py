@@ -32,11 +32,33 @@ def servo_sentence(name: str, servo: dict) -> str:
             f"{servo['required_stall_Nm'] * 1e3:.1f} mN·m (same no-load speed) would do.")
 
 
+def limits_lines(name: str, limits: dict) -> list[str]:
+    """The configured limits of a gait on the fine and the output grid: reached against required, held or not."""
+    verdict = ("every configured limit holds" if limits["held"]
+               else "**configured limits broken: " + ", ".join(limits["broken"]) + "**")
+    lines = [f"Configured limits of `{name}` on the fine grid and on the output grid: {verdict} "
+             f"(broken: beyond the limit by more than {limits['tolerance_si']:g} in SI units).", "",
+             "| limit | grid | reached | required | beyond the limit | where | |",
+             "| --- | --- | ---: | ---: | ---: | --- | --- |"]
+    for c in limits["checks"]:
+        reached = "—" if c.get("reached") is None else f"{c['reached']:.3f} {c['unit']}"
+        required = "—" if c.get("required") is None else f"{c['required']:g} {c['unit']}"
+        excess = "undefined" if c["excess"] is None else f"{c['excess']:.3g} {c['unit']}"
+        where = "—" if c["time_s"] is None else f"phase {c['phase']}, t = {c['time_s']:.3f} s"
+        lines.append(f"| {c['limit']} | {c['grid']} | {reached} | {required} | {excess} | {where} |"
+                     f" {'**BROKEN**' if c['broken'] else 'holds'} |")
+    return lines
+
+
 def report_markdown(summary: dict) -> str:
     gaits = summary["gaits"]
     names = list(gaits)
     lines = [f"# {summary['experiment']}", "",
              "Torques in mN·m, joints in the order hip1 / knee1 / hip2 / knee2 / hip3 / knee3.", ""]
+    broken = [f"`{name}`: {', '.join(g['limits']['broken'])}" for name, g in gaits.items()
+              if g.get("limits") and not g["limits"]["held"]]
+    if broken:
+        lines[2:2] = ["**Configured limits broken** (exit status 4): " + "; ".join(broken) + ".", ""]
     lines.append("| quantity | " + " | ".join(names) + " |")
     lines.append("|---|" + "---|" * len(names))
 
@@ -79,6 +101,10 @@ def report_markdown(summary: dict) -> str:
                 where = "" if v["time_s"] is None else f" (phase {v['phase']}, t = {v['time_s']:.3f} s)"
                 enforced = "" if v["enforced"] else ", not enforced"
                 lines.append(f"- {k}: {v['violation']:.3g} {v['unit']}{where}, {v['points']} points{enforced}")
+        if g.get("limits"):
+            lines += ["", *limits_lines(name, g["limits"])]
+        if g.get("failure"):
+            lines += ["", f"`{name}` has no optimum:", "", "```", g["failure"]["text"], "```"]
         if g.get("diagnosis"):
             lines += ["", f"`{name}` is infeasible. Diagnosis:", "", "```", g["diagnosis_text"], "```"]
     grips = {name: g["grip"] for name, g in gaits.items() if g.get("grip")}

@@ -143,7 +143,7 @@ def run_point(task: PointTask, parent: PointOutcome | WarmStart | None = None) -
             own = warm_start_of(task.index, task.key, optimal.result, optimal.analysis.traj, prep.gait)
         else:
             status = "unsolved"
-            record["message"] = optimal.entry.get("diagnosis_text", "")
+            record["message"] = optimal.message
     except (ConfigError, UnreachableError, FileNotFoundError) as exc:
         status, record["message"] = "bad_input", str(exc)
     except Exception as exc:  # noqa: BLE001 — a point's own failure is recorded, never raised into the sweep
