@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +16,27 @@ import pytest
 from tripod_opt import cli, experiment
 
 BASELINE = Path(__file__).resolve().parents[1] / "experiments" / "paper_baseline.toml"
+SRC = Path(__file__).resolve().parents[1] / "src"
+SMALL_OPTIMUM = """
+[experiment]
+name = "small"
+gaits = ["baseline", "optimal"]
+[gait]
+phases = [
+  { swing_leg = 0, duration_s = 0.3 }, { swing_leg = 1, duration_s = 1.7 },
+  { swing_leg = 0, duration_s = 0.3 }, { swing_leg = 2, duration_s = 1.7 },
+  { swing_leg = 0, duration_s = 0.3 }, { swing_leg = 3, duration_s = 1.7 },
+]
+[output]
+animation = false
+simulate = false
+[ocp]
+nodes_per_phase = 3
+[ocp.trunk]
+mode = "free"
+[ocp.ipopt]
+print_level = 0
+"""
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -101,3 +127,51 @@ max_iter = 200
     # units (N·m per |d|·weight), not in metres, so it lands near, not on, that figure (28–30 mm for N = 3–10)
     assert 0.0279 * 0.8 < optimal["diagnosis"]["shortfalls"][0]["zmp_shortfall_m"] < 0.0279 * 1.2
     assert not (out / "trajectory_optimal.npz").exists() and (out / "trajectory_baseline.npz").exists()
+
+
+def _digests(folder: Path) -> dict[str, str]:
+    return {str(f.relative_to(folder)): hashlib.sha256(f.read_bytes()).hexdigest()
+            for f in sorted(folder.rglob("*")) if f.is_file()}
+
+
+def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path):
+    """SIGINT once IPOPT iterates: exit 130 at once, the previous results byte for byte, no staging folder."""
+    path = _write(tmp_path, SMALL_OPTIMUM.replace("print_level = 0", "print_level = 0\nmax_iter = 3000"))
+    previous = tmp_path / "results" / "small"
+    previous.mkdir(parents=True)
+    (previous / "summary.json").write_text('{"experiment": "small", "from": "the previous run"}\n')
+    (previous / "report.md").write_text("# small\n")
+    before = _digests(previous)
+    env = {**os.environ, "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    proc = subprocess.Popen([sys.executable, "-m", "tripod_opt.cli", "run", str(path), "--results-dir",
+                             str(tmp_path / "results")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    seen = []
+    for line in proc.stdout:
+        seen.append(line)
+        if "IPOPT iteration" in line:
+            proc.send_signal(signal.SIGINT)
+            break
+    out, err = proc.communicate(timeout=120)
+    log = "".join(seen) + out
+    assert proc.returncode == experiment.EXIT_INTERRUPTED, (log, err)
+    assert "interrupted" in err and "diagnos" not in log + err and "elastic" not in log + err
+    assert _digests(previous) == before
+    assert sorted(p.name for p in previous.parent.iterdir()) == ["small"]  # no staging or old folder
+
+
+def test_an_iteration_cap_is_reported_as_such_not_diagnosed(tmp_path, capsys):
+    path = _write(tmp_path, SMALL_OPTIMUM.replace("print_level = 0", "print_level = 0\nmax_iter = 5"))
+    results = tmp_path / "results"
+    assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == experiment.EXIT_UNSOLVED
+    err = capsys.readouterr().err
+    assert "iteration limit (max_iter = 5) after 5 iterations" in err and "objective" in err
+    assert "cannot all hold" not in err and "diagnosis" not in err
+    summary = json.loads((results / "small" / "summary.json").read_text())
+    optimal = summary["gaits"]["optimal"]
+    assert "diagnosis" not in optimal and optimal["solver"]["outcome"] == "capped"
+    failure = optimal["failure"]
+    assert failure["status"] == "Maximum_Iterations_Exceeded" and failure["iterations"] == 5
+    assert 0 < failure["objective"] and failure["row_violation"] > 0
+    assert summary["exit_status"] == experiment.EXIT_UNSOLVED
+    assert "has no optimum" in (results / "small" / "report.md").read_text()

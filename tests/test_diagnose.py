@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tripod_opt.checks.diagnose import diagnose
+from tripod_opt.checks.diagnose import diagnose, elastic_config
 from tripod_opt.config import parse_config
 from tripod_opt.experiment import prepare
 from tripod_opt.model.kinematics import hip_position, reach_bounds_m
@@ -48,3 +48,19 @@ def test_diagnosis_amount_is_the_geometric_excess(diagnosed):
     expected = d_sq - (reach_bounds_m(leg)[1] - EPSILON_M) ** 2
     assert phase0.time_s == pytest.approx(2.0)
     assert phase0.max_slack == pytest.approx(expected, rel=1e-6)
+
+
+def test_a_capped_elastic_solve_names_only_families_with_violated_rows(diagnosed):
+    """Stopped after 3 iterations, the elastic iterate has slack on rows that already hold; those are no
+    shortfall (a capped diagnosis named 37 families with 0 rows)."""
+    _, ocp, _, _ = diagnosed
+    capped = diagnose(ocp, progress=lambda _m: None, ipopt={"max_iter": 3})
+    assert capped.status == "Maximum_Iterations_Exceeded"
+    assert all(s.rows > 0 for s in capped.shortfalls)
+    assert "the elastic re-solve itself ended with Maximum_Iterations_Exceeded" in capped.text()
+
+
+def test_the_elastic_solve_is_not_capped_by_the_run_s_iteration_limit():
+    cfg = parse_config({"ocp": {"ipopt": {"max_iter": 5, "tol": 1e-7}}})
+    options = elastic_config(cfg).ocp.ipopt
+    assert options["max_iter"] >= 1000 and options["tol"] == 1e-7

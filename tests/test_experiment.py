@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from tripod_opt import cli
+from tripod_opt.experiment import EXIT_LIMIT_BROKEN
 
 SMALL = """
 [experiment]
@@ -45,15 +48,29 @@ def _without_timings(value):
     return value
 
 
-def test_same_config_same_summary(tmp_path):
+def test_same_config_same_summary(tmp_path, capsys):
+    """N = 3 is coarse: between the constraint points the ZMP comes 0.18 mm inside the 5 mm margin (and leg 3
+    0.02 mm beyond its reach), so the run is written, flagged, and exits with EXIT_LIMIT_BROKEN."""
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
     summaries = []
     for run in ("a", "b"):
         results = tmp_path / run
-        assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == 0
+        assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == EXIT_LIMIT_BROKEN
         summaries.append(json.loads((results / "small" / "summary.json").read_text()))
+        err = capsys.readouterr().err
+        assert "configured limits broken" in err and "zmp_margin on the output grid" in err
+        assert "mm against 5 mm required" in err
+        assert "**Configured limits broken** (exit status 4)" in (results / "small" / "report.md").read_text()
     first, second = (_without_timings(s) for s in summaries)
+    limits = first["gaits"]["optimal"]["limits"]
+    assert not limits["held"] and "zmp_margin (output grid)" in limits["broken"]
+    output_zmp = next(c for c in limits["checks"] if c["limit"] == "zmp_margin" and c["grid"] == "output")
+    # the output grid's margin is the one summary.json reports per phase, in mm beside the required 5 mm
+    margins = [m for m in first["gaits"]["optimal"]["zmp_min_margin_m"].values() if m is not None]
+    assert output_zmp["reached"] == pytest.approx(min(margins) * 1e3, abs=1e-9)
+    assert output_zmp["reached"] < output_zmp["required"] == 5.0
+    assert first["exit_status"] == EXIT_LIMIT_BROKEN
     assert first["gaits"]["optimal"]["solver"]["status"] == "Solve_Succeeded"
     assert "forward_simulation" in first["gaits"]["optimal"] and "verification" in first["gaits"]["optimal"]
     assert first == second

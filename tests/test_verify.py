@@ -18,10 +18,21 @@ import numpy as np
 import pytest
 
 from problems import TRUNK
-from tripod_opt.checks.verify import fine_grid_times, verification_summary, verification_table, verify_solution
+from tripod_opt.analysis.metrics import analyse_gait, zmp_min_margin_by_phase
+from tripod_opt.checks.verify import (
+    LIMIT_TOL,
+    fine_grid_times,
+    limits_summary,
+    limits_text,
+    verification_summary,
+    verification_table,
+    verify_limits,
+    verify_solution,
+)
 from tripod_opt.config import parse_config
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.gait import build_gait
+from tripod_opt.motion.trajectory import sample_times
 from tripod_opt.ocp.problem import GaitOcp
 
 MARGIN = 0.005
@@ -139,3 +150,46 @@ def test_table_and_summary(solved):
     assert any(line.startswith("| dynamics | yes |") for line in lines)
     summary = json.loads(json.dumps(verification_summary(checks)))
     assert summary["zmp_margin"]["unit"] == "m" and summary["stance"]["time_s"] is None
+
+
+LIMITS = ("zmp_margin", "reach", "joint_limits", "velocity_limits", "torque_limits", "trunk_bounds")
+
+
+def _limit(verification, name: str, grid: str):
+    return next(c for c in verification.limits if c.limit == name and c.grid == grid)
+
+
+def test_limits_on_both_grids_in_their_own_units(solved):
+    """Every enforced limit on the fine and the output grid; the output grid's ZMP margin is the one the
+    analysis of the same samples reports (summary.json's zmp_min_margin_m), shown in mm beside the required."""
+    robot, gait, ocp, x = solved
+    verification = verify_limits(ocp, x, output_dt_s=0.01)
+    assert {(c.limit, c.grid) for c in verification.limits} == {(n, g) for n in LIMITS for g in ("fine", "output")}
+    analysis = analyse_gait(robot, "optimal", ocp.trajectory(x, sample_times(gait, 0.01)))
+    smallest = min(m for m in zmp_min_margin_by_phase(gait, analysis).values() if m is not None)
+    zmp = _limit(verification, "zmp_margin", "output")
+    assert zmp.reached_m == pytest.approx(smallest, abs=1e-12) and zmp.required_m == MARGIN
+    shown = zmp.as_dict()
+    assert shown["unit"] == "mm" and shown["required"] == pytest.approx(5.0)
+    assert shown["reached"] == pytest.approx(smallest * 1e3, abs=1e-9)
+    assert zmp.broken == (MARGIN - smallest > LIMIT_TOL)
+    checks = verify_solution(ocp, x, refine=10)
+    assert _limit(verification, "joint_limits", "fine").excess == checks["joint_limits"].worst_excess
+    # the reach as a distance beyond the annulus: crossed exactly where its distance² row is
+    assert (_limit(verification, "reach", "fine").excess > 0) == (checks["reach"].worst_excess > 0)
+    assert _limit(verification, "reach", "fine").as_dict()["unit"] == "mm"
+
+
+def test_a_raised_margin_breaks_the_zmp_limit_by_the_shortfall_in_mm(solved):
+    _, _, ocp, x = solved
+    held = verify_limits(ocp, x, output_dt_s=0.01)
+    broken = verify_limits(ocp.with_config(small_config(margin=0.008)), x, output_dt_s=0.01)
+    for grid in ("fine", "output"):
+        before, after = _limit(held, "zmp_margin", grid), _limit(broken, "zmp_margin", grid)
+        assert after.broken and after.reached_m == pytest.approx(before.reached_m, abs=1e-12)
+        assert after.excess == pytest.approx(0.008 - before.reached_m, abs=1e-12)
+        assert after.as_dict()["excess"] == pytest.approx((0.008 - before.reached_m) * 1e3, abs=1e-9)
+    summary = json.loads(json.dumps(limits_summary(broken)))
+    assert not summary["held"] and {"zmp_margin (fine grid)", "zmp_margin (output grid)"} <= set(summary["broken"])
+    text = limits_text(broken.broken)
+    assert "against 8 mm required" in text and "output grid" in text
