@@ -142,7 +142,8 @@ def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path):
     (previous / "summary.json").write_text('{"experiment": "small", "from": "the previous run"}\n')
     (previous / "report.md").write_text("# small\n")
     before = _digests(previous)
-    env = {**os.environ, "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env = {**os.environ, "PYTHONUNBUFFERED": "1",
+           "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen([sys.executable, "-m", "tripod_opt.cli", "run", str(path), "--results-dir",
                              str(tmp_path / "results")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env)

@@ -30,6 +30,7 @@ This is the second-order chain rule for the composition x → z → u → (u, τ
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -152,12 +153,16 @@ class _State:
 class LiftedNlp:
     """f, g, ∇f, ∂g/∂x and ∇²L of a GaitOcp built on the lifted route, at any (x, p) (module docstring)."""
 
-    def __init__(self, x: ca.SX, lift: Lift, f: ca.SX, g: ca.SX, p: ca.SX, point_model, stats=None):
+    def __init__(self, x: ca.SX, lift: Lift, f: ca.SX, g: ca.SX, p: ca.SX, point_model, stats=None,
+                 progress: Callable[[str], None] | None = None):
+        done = progress or (lambda _what: None)  # each stage, once finished: a large grid takes minutes
         self.point_model, self.stats = point_model, stats
         self.n_x, self.n_g, self.n_p = int(x.numel()), int(g.numel()), int(p.numel())
         self.n_points = m = int(lift.u.shape[1])
         self._affine_map(x, lift.zexpr)
+        done("the point vectors' affine map z = Bx + b")
         self._assembly(lift.phases)
+        done("the stance IK functions (compiled or loaded)")
         uv, tv = ca.vec(lift.u), ca.vec(lift.tau)
         args = [x, uv, tv, p]
         self._fg_fn = _Fast(ca.Function("lifted_fg", args, [f, g]))
@@ -165,6 +170,7 @@ class LiftedNlp:
         self._jac_fn = _Fast(ca.Function("lifted_jac", args, [gx, gu, gt]))
         self._grad_fn = _Fast(ca.Function("lifted_grad", args,
                                           [ca.gradient(f, x), ca.gradient(f, uv), ca.gradient(f, tv)]))
+        done(f"f, g and their first derivatives ({self.n_g} rows)")
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.n_g)
         phi = lam_f * f + ca.dot(lam_g, g)
         ut = ca.vertcat(uv, tv)
@@ -173,6 +179,7 @@ class LiftedNlp:
             raise ValueError("lifted: the Lagrangian must be affine in x apart from the point vectors")
         h_ut, grad_ut = ca.hessian(phi, ut)
         self._hess_fn = _Fast(ca.Function("lifted_hess", [*args, lam_f, lam_g], [h_ut, grad_ut]))
+        done("the Lagrangian's second derivatives in the point variables")
         n_uv = N_U * m
         rows, cols = _csc(h_ut.sparsity())
         self._h_parts = {}
@@ -183,7 +190,9 @@ class LiftedNlp:
             self._h_parts[key] = (mask, _Blocks(sp, m, nr, nc, f"Φ_{key}"))
         self._has_ut = bool(self._h_parts["ut"][0].any())
         self._jacobian_plan(gx, gu, gt)
+        done("the plan of ∂g/∂x")
         self._hessian_plan()
+        done("the plan of ∇²L")
         self._cache: _State | None = None
 
     # --- the affine map and the assembly -----------------------------------------------------------

@@ -241,6 +241,20 @@ class _IterationHook(ca.Callback):
         return [1 if self.should_stop is not None and self.should_stop() else 0]
 
 
+class _Stages:
+    """Progress of the build: one line per finished stage with its seconds, so that a large grid (whose build
+    takes minutes) shows it moving; silent without a `progress` callback."""
+
+    def __init__(self, progress: Callable[[str], None] | None):
+        self.progress, self.last = progress, time.perf_counter()
+
+    def __call__(self, what: str) -> None:
+        now = time.perf_counter()
+        if self.progress is not None:
+            self.progress(f"OCP: {what} ({now - self.last:.2f} s)")
+        self.last = now
+
+
 class _SigintDuringSolve:
     """Ctrl-C during `solve`: IPOPT ends at once and the solve raises KeyboardInterrupt after it returns.
 
@@ -290,7 +304,7 @@ class GaitOcp:
                  relaxation: Relaxation | None = None,
                  catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
                  start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None):
-        started = time.perf_counter()
+        stage = _Stages(progress)
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
         self.lifted = cfg.ocp.route == "lifted"
@@ -304,18 +318,16 @@ class GaitOcp:
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.grid = self.transcription.points(gait)
         self.guess = self._initial_guess(start)
+        stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
         self.channels = self._add_channels(variables)
         self.points = self._add_auxiliaries(variables, self._add_points(variables))
+        stage("variables and the motion at the points")
         self.blocks = self._add_constraints(variables, rows)
+        stage(f"{len(self.blocks)} row blocks of {len(self.enabled)} families")
         objective = self._add_objective(variables, rows)
-        if progress is not None:
-            progress(f"OCP: initial guess ({self.guess.source}), {len(self.blocks)} row blocks of "
-                     f"{len(self.enabled)} families and the objective built ({time.perf_counter() - started:.2f} s)")
-        started = time.perf_counter()
-        self._finish(variables, rows, objective)
-        if progress is not None and self.lifted:
-            progress(f"OCP: derivative plans of the lifted route ready ({time.perf_counter() - started:.2f} s)")
+        stage("objective")
+        self._finish(variables, rows, objective, stage)
 
     def _parametrised(self, family: ConstraintFamily) -> ConstraintFamily:
         """The family with its PARAMETERS fields replaced by NLP parameters holding their values."""
@@ -530,7 +542,8 @@ class GaitOcp:
         return sum((self.params.add(f"weight.{name}", getattr(weights, name)) * term
                     for name, term in self.terms.items()), self.sym(0))
 
-    def _finish(self, variables: Variables, rows: Rows, objective: ca.MX) -> None:
+    def _finish(self, variables: Variables, rows: Rows, objective: ca.MX,
+                stage: Callable[[str], None] = lambda _what: None) -> None:
         self.x = variables.vector()
         self.lbx, self.ubx, self.x0 = variables.arrays()
         self.g = ca.vertcat(*rows.expr)
@@ -543,13 +556,14 @@ class GaitOcp:
         self.nlp = None
         if self.lifted:
             self.nlp = LiftedNlp(self.x, self.lift, self.f, self.g, self.p, self.bridge.point_model(),
-                                 self.bridge.stats)
+                                 self.bridge.stats, progress=lambda what: stage(f"lifted route: {what}"))
         self._objective_raw = objective
         self._value_functions: dict[str, ca.Function] = {}
         self._solvers: dict[tuple, tuple] = {}
         self.p0 = self._scaled(self.params.array())
         self.objective_scale = float(self.p0[-1])
         self._term_exprs = ca.vertcat(*self.terms.values())
+        stage("objective scaled at the initial guess")
 
     def _scaled(self, p: np.ndarray) -> np.ndarray:
         """p with its last entry, the objective's scale, set to 1 / (objective at the warm start)."""
