@@ -8,6 +8,7 @@ import pytest
 
 from tripod_opt import cli
 from tripod_opt.experiment import EXIT_LIMIT_BROKEN
+from tripod_opt.ocp import cache
 
 SMALL = """
 [experiment]
@@ -39,6 +40,15 @@ print_level = 0
 """
 
 
+# a large grid's build takes minutes: every stage logs when it is done, so the log shows it moving
+BUILD_STAGES = ["initial guess", "variables and the motion at the points", "34 row blocks of 10 families",
+                "objective", "lifted route: the point vectors' affine map z = Bx + b",
+                "lifted route: the stance IK functions", "lifted route: f, g and their first derivatives",
+                "lifted route: the Lagrangian's second derivatives in the point variables",
+                "lifted route: the plan of ∂g/∂x", "lifted route: the plan of ∇²L",
+                "objective scaled at the initial guess"]
+
+
 def _without_timings(value):
     if isinstance(value, dict):
         return {k: _without_timings(v) for k, v in value.items()
@@ -53,6 +63,7 @@ def test_same_config_same_summary(tmp_path, capsys):
     0.02 mm beyond its reach), so the run is written, flagged, and exits with EXIT_LIMIT_BROKEN."""
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
+    cache.clear()  # the first run builds its NLP (and logs the build), the second reuses it
     summaries = []
     for run in ("a", "b"):
         results = tmp_path / run
@@ -62,6 +73,12 @@ def test_same_config_same_summary(tmp_path, capsys):
         assert "configured limits broken" in err and "zmp_margin on the output grid" in err
         assert "mm against 5 mm required" in err
         assert "**Configured limits broken** (exit status 4)" in (results / "small" / "report.md").read_text()
+        build = [line.split("] ", 1)[1] for line in (results / "small" / "run.log").read_text().splitlines()
+                 if "] OCP: " in line]
+        if run == "a":  # the second run reuses the NLP built in this process (ocp/cache.py): no build
+            assert len(build) == len(BUILD_STAGES), build
+            assert all(line.startswith(f"OCP: {stage}") for line, stage in zip(build, BUILD_STAGES)), build
+            assert all(line.endswith(" s)") for line in build)  # every stage with its seconds
     first, second = (_without_timings(s) for s in summaries)
     limits = first["gaits"]["optimal"]["limits"]
     assert not limits["held"] and "zmp_margin (output grid)" in limits["broken"]
