@@ -80,7 +80,9 @@ def test_sweep_records_failures_resumes_and_writes(study_file, tmp_path):
     assert "✓" in log.getvalue() and "✗" in log.getvalue()
     unsolved = second.records[2]
     assert unsolved["gaits"]["optimal"]["solver"]["status"] == "Maximum_Iterations_Exceeded"
-    assert "diagnosis" in unsolved["gaits"]["optimal"] and unsolved["message"]
+    # an iteration cap is reported as such (issue 10): no elastic diagnosis, the cap in the point's message
+    assert "diagnosis" not in unsolved["gaits"]["optimal"]
+    assert unsolved["gaits"]["optimal"]["failure"]["outcome"] == "capped" and "iteration limit" in unsolved["message"]
     assert "stability.zmp_margin_m" in second.records[3]["message"]
     parents = plan_parents(expand(spec), spec.axes)
     for i, record in second.records.items():
