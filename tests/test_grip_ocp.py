@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from problems import ROBOT, _indices, block_values, config, cubic_swing_x, point_forces, point_trajectory
-from tripod_opt import cli
+from tripod_opt import cli, experiment
 from tripod_opt.analysis.grip import (
     F_N,
     M_PAD,
@@ -192,9 +192,13 @@ print_level = 0
 def test_a_run_reports_the_grip_of_both_gaits(tmp_path):
     path = tmp_path / "small_grip.toml"
     path.write_text(SMALL_GRIP.format(adhesion=3.0, trunk="free", zmp="true"))
-    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == 0
+    # N = 3 is coarse: between the points a swing hip passes its joint limit by 3 mrad and leg 3 its reach by
+    # 0.02 mm, which the run flags with exit status 4 (issue 10); the grip holds on both grids
+    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == experiment.EXIT_LIMIT_BROKEN
     out = tmp_path / "small_grip"
     summary = json.loads((out / "summary.json").read_text())
+    grip_limits = [c for c in summary["gaits"]["optimal"]["limits"]["checks"] if c["limit"] == "grip"]
+    assert {c["grid"] for c in grip_limits} == {"fine", "output"} and not any(c["broken"] for c in grip_limits)
     for name in ("baseline", "optimal"):
         grip = summary["gaits"][name]["grip"]
         assert grip["point_feet"]["statement"] == POINT_FEET_STATEMENT
