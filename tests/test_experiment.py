@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 
 import pytest
 
 from tripod_opt import cli
-from tripod_opt.experiment import EXIT_LIMIT_BROKEN
+from tripod_opt.config import parse_config
+from tripod_opt.experiment import EXIT_LIMIT_BROKEN, prepare
 from tripod_opt.ocp import cache
+from tripod_opt.ocp.problem import GaitOcp
+
+PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 2, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 3, "duration_s": 1.7}]
 
 SMALL = """
 [experiment]
@@ -96,3 +104,24 @@ def test_same_config_same_summary(tmp_path, capsys):
     assert any(p["diverged_at_s"] is not None for p in open_loop.values())
     restarted = first["gaits"]["optimal"]["forward_simulation"]["restart_every_0.1s"]["phases"]
     assert all(p["diverged_at_s"] is None for p in restarted.values())
+
+
+def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler():
+    """SIGINT inside IPOPT's iterations: the solve raises KeyboardInterrupt (not a failed result), no further
+    iteration runs, Python's handler is back afterwards and the same problem solves again."""
+    cfg = parse_config({"gait": {"phases": PHASES},
+                        "ocp": {"nodes_per_phase": 3, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0}}})
+    prep = prepare(cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    seen = []
+
+    def interrupt_at_2(it) -> None:
+        seen.append(it.number)
+        if it.number == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        ocp.solve(progress=interrupt_at_2)
+    assert seen == [0, 1, 2]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert ocp.solve(progress=seen.append).success

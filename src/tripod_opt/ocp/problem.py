@@ -269,10 +269,10 @@ class _SigintDuringSolve:
     pending = False  # a SIGINT arrived during the current solve
 
     def __enter__(self) -> _SigintDuringSolve:
-        type(self).pending = False
         self.previous = None
         if (threading.current_thread() is threading.main_thread()
                 and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            type(self).pending = False
             self.previous = signal.signal(signal.SIGINT, self._handle)
         return self
 
@@ -282,8 +282,9 @@ class _SigintDuringSolve:
         raise KeyboardInterrupt
 
     def __exit__(self, kind, value, traceback) -> None:
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        if self.previous is None:  # not installed (another thread, or SIGINT handled elsewhere)
+            return
+        signal.signal(signal.SIGINT, self.previous)
         pending, type(self).pending = type(self).pending, False
         if pending and kind is None:
             raise KeyboardInterrupt
