@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from tripod_opt import cli, experiment
+from tripod_opt.outputs import results
 
 BASELINE = Path(__file__).resolve().parents[1] / "experiments" / "paper_baseline.toml"
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -176,3 +177,27 @@ def test_an_iteration_cap_is_reported_as_such_not_diagnosed(tmp_path, capsys):
     assert 0 < failure["objective"] and failure["row_violation"] > 0
     assert summary["exit_status"] == experiment.EXIT_UNSOLVED
     assert "has no optimum" in (results / "small" / "report.md").read_text()
+
+
+def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_path, monkeypatch):
+    """SIGINT between the renames would leave neither the old nor the new folder: it is held back until the
+    swap is done, then raised."""
+    final = tmp_path / "results" / "exp"
+    final.mkdir(parents=True)
+    (final / "old.txt").write_text("old")
+    real_replace = os.replace
+    renames = []
+
+    def interrupted_replace(src, dst):
+        real_replace(src, dst)
+        renames.append(dst)
+        if len(renames) == 1:  # after moving the old folder aside, before moving the new one in
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(results.os, "replace", interrupted_replace)
+    with pytest.raises(KeyboardInterrupt):
+        with results.staged_folder(final) as out:
+            (out / "new.txt").write_text("new")
+    assert len(renames) == 2
+    assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
+    assert sorted(p.name for p in final.parent.iterdir()) == ["exp"]  # the old copy removed too

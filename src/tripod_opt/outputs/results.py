@@ -13,6 +13,7 @@ import os
 import shutil
 import signal
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -55,7 +56,8 @@ def staged_folder(final: Path):
     try:
         yield staging
     except BaseException:  # KeyboardInterrupt too: an interrupted run leaves nothing behind
-        shutil.rmtree(staging, ignore_errors=True)
+        with _sigint_deferred():  # a second Ctrl-C must not stop the clean-up half way
+            shutil.rmtree(staging, ignore_errors=True)
         raise
     with _sigint_deferred():  # Ctrl-C between the two renames would leave neither folder in place
         old = None
@@ -69,12 +71,18 @@ def staged_folder(final: Path):
 
 @contextmanager
 def _sigint_deferred():
-    """SIGINT held back (delivered on exit) while the block runs, where the platform can block signals."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
+    """SIGINT held back while the block runs, then handled as it would have been (KeyboardInterrupt).
+
+    A Python-level handler, not a blocked signal mask: the C signal may land in any thread (BLAS, CasADi), but
+    Python runs handlers in the main thread only, so only the main thread can defer them."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
+        yield  # None: a handler installed outside Python, which could not be put back
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: caught.append(signum))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, None)
