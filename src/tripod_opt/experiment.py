@@ -175,6 +175,9 @@ def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
                "Maximum_WallTime_Exceeded": "its wall time limit (max_wall_time)"}[result.status]
         what = f"IPOPT stopped at {cap}"
         advice = "not a conflict of constraints: raise the limit under [ocp.ipopt], or start elsewhere"
+    elif result.outcome == "stopped":
+        what = "IPOPT was stopped on request (User_Requested_Stop)"
+        advice = "no diagnosis"
     else:
         what = f"IPOPT ended with {result.status}"
         advice = "a numerical failure, not a report of infeasibility: no diagnosis"

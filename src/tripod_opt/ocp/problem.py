@@ -184,11 +184,6 @@ class OcpResult:
             return "capped"
         return "stopped" if self.stopped else "failed"
 
-    @property
-    def max_row_violation(self) -> float:
-        """Largest physical violation over the families at the constraint points (0 when all hold)."""
-        return max(self.worst_violation.values(), default=0.0)
-
 
 @dataclass(frozen=True)
 class Iteration:
