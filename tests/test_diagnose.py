@@ -56,8 +56,9 @@ def test_a_capped_elastic_solve_names_only_families_with_violated_rows(diagnosed
     _, ocp, _, _ = diagnosed
     capped = diagnose(ocp, progress=lambda _m: None, ipopt={"max_iter": 3})
     assert capped.status == "Maximum_Iterations_Exceeded"
-    assert all(s.rows > 0 for s in capped.shortfalls)
-    assert "the elastic re-solve itself ended with Maximum_Iterations_Exceeded" in capped.text()
+    assert "reach" in {s.family for s in capped.shortfalls}  # the real conflict is still named
+    assert all(s.rows > 0 for s in capped.shortfalls)  # at the same cap the old rule named 9 with 0 rows
+    assert "(elastic re-solve, which itself ended with Maximum_Iterations_Exceeded)" in capped.text()
 
 
 def test_the_elastic_solve_is_not_capped_by_the_run_s_iteration_limit():

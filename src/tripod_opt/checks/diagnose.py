@@ -84,11 +84,11 @@ class Diagnosis:
         return {"elastic_status": self.status, "shortfalls": [asdict(s) for s in self.shortfalls]}
 
     def text(self) -> str:
-        unsolved = "" if self.status in SUCCESS else f" (the elastic re-solve itself ended with {self.status})"
+        unsolved = "" if self.status in SUCCESS else f", which itself ended with {self.status}"
         if not self.shortfalls:
-            return ("infeasibility diagnosis: the elastic problem needs no slack"
-                    f" (the failure is numerical, not a conflict of constraints){unsolved}")
-        lines = [f"infeasibility diagnosis (elastic re-solve){unsolved}: constraints that cannot all hold:"]
+            return (f"infeasibility diagnosis (elastic re-solve{unsolved}): the elastic problem needs no slack"
+                    " (the failure is numerical, not a conflict of constraints)")
+        lines = [f"infeasibility diagnosis (elastic re-solve{unsolved}): constraints that cannot all hold:"]
         for s in self.shortfalls:
             extra = f", ZMP margin short by {s.zmp_shortfall_m * 1e3:.2f} mm" if s.zmp_shortfall_m is not None else ""
             lines.append(
