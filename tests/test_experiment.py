@@ -49,8 +49,8 @@ print_level = 0
 
 
 # a large grid's build takes minutes: every stage logs when it is done, so the log shows it moving
-BUILD_STAGES = ["initial guess", "variables and the motion at the points", "34 row blocks of 10 families",
-                "objective", "lifted route: the point vectors' affine map z = Bx + b",
+BUILD_STAGES = ["initial guess", "4 channels", "the motion and the forces at the points",
+                "34 row blocks of 10 families", "objective", "lifted route: the point vectors' affine map z = Bx + b",
                 "lifted route: the stance IK functions", "lifted route: f, g and their first derivatives",
                 "lifted route: the Lagrangian's second derivatives in the point variables",
                 "lifted route: the plan of ∂g/∂x", "lifted route: the plan of ∇²L",

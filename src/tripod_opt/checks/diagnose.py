@@ -131,7 +131,7 @@ def diagnose(ocp: GaitOcp, progress=print, ipopt: dict | None = None) -> Diagnos
     progress("diagnosing: solving the elastic problem (every constraint family relaxed with a penalised slack)")
     relaxation = Elastic()
     elastic = GaitOcp(ocp.robot, ocp.gait, elastic_config(ocp.cfg, ipopt), bridge=ocp.bridge, relaxation=relaxation,
-                      catalogue=tuple(type(f) for f in ocp.families))
+                      catalogue=tuple(type(f) for f in ocp.families), progress=progress)
     result = elastic.solve()
     found: dict[tuple[str, int], Shortfall] = {}
     units = {f.name: f.unit for f in ocp.families}
