@@ -3,8 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+
+import pytest
 
 from tripod_opt import cli
+from tripod_opt.config import parse_config
+from tripod_opt.experiment import EXIT_LIMIT_BROKEN, prepare
+from tripod_opt.ocp import cache
+from tripod_opt.ocp.problem import GaitOcp
+
+PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 2, "duration_s": 1.7},
+          {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 3, "duration_s": 1.7}]
 
 SMALL = """
 [experiment]
@@ -36,6 +48,15 @@ print_level = 0
 """
 
 
+# a large grid's build takes minutes: every stage logs when it is done, so the log shows it moving
+BUILD_STAGES = ["initial guess", "4 channels", "the motion and the forces at the points",
+                "34 row blocks of 10 families", "objective", "lifted route: the point vectors' affine map z = Bx + b",
+                "lifted route: the stance IK functions", "lifted route: f, g and their first derivatives",
+                "lifted route: the Lagrangian's second derivatives in the point variables",
+                "lifted route: the plan of ∂g/∂x", "lifted route: the plan of ∇²L",
+                "objective scaled at the initial guess"]
+
+
 def _without_timings(value):
     if isinstance(value, dict):
         return {k: _without_timings(v) for k, v in value.items()
@@ -45,15 +66,36 @@ def _without_timings(value):
     return value
 
 
-def test_same_config_same_summary(tmp_path):
+def test_same_config_same_summary(tmp_path, capsys):
+    """N = 3 is coarse: between the constraint points the ZMP comes 0.18 mm inside the 5 mm margin (and leg 3
+    0.02 mm beyond its reach), so the run is written, flagged, and exits with EXIT_LIMIT_BROKEN."""
     path = tmp_path / "small.toml"
     path.write_text(SMALL)
+    cache.clear()  # the first run builds its NLP (and logs the build), the second reuses it
     summaries = []
     for run in ("a", "b"):
         results = tmp_path / run
-        assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == 0
+        assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == EXIT_LIMIT_BROKEN
         summaries.append(json.loads((results / "small" / "summary.json").read_text()))
+        err = capsys.readouterr().err
+        assert "configured limits broken" in err and "zmp_margin on the output grid" in err
+        assert "mm against 5 mm required" in err
+        assert "**Configured limits broken** (exit status 4)" in (results / "small" / "report.md").read_text()
+        build = [line.split("] ", 1)[1] for line in (results / "small" / "run.log").read_text().splitlines()
+                 if "] OCP: " in line]
+        if run == "a":  # the second run reuses the NLP built in this process (ocp/cache.py): no build
+            assert len(build) == len(BUILD_STAGES), build
+            assert all(line.startswith(f"OCP: {stage}") for line, stage in zip(build, BUILD_STAGES)), build
+            assert all(line.endswith(" s)") for line in build)  # every stage with its seconds
     first, second = (_without_timings(s) for s in summaries)
+    limits = first["gaits"]["optimal"]["limits"]
+    assert not limits["held"] and "zmp_margin (output grid)" in limits["broken"]
+    output_zmp = next(c for c in limits["checks"] if c["limit"] == "zmp_margin" and c["grid"] == "output")
+    # the output grid's margin is the one summary.json reports per phase, in mm beside the required 5 mm
+    margins = [m for m in first["gaits"]["optimal"]["zmp_min_margin_m"].values() if m is not None]
+    assert output_zmp["reached"] == pytest.approx(min(margins) * 1e3, abs=1e-9)
+    assert output_zmp["reached"] < output_zmp["required"] == 5.0
+    assert first["exit_status"] == EXIT_LIMIT_BROKEN
     assert first["gaits"]["optimal"]["solver"]["status"] == "Solve_Succeeded"
     assert "forward_simulation" in first["gaits"]["optimal"] and "verification" in first["gaits"]["optimal"]
     assert first == second
@@ -62,3 +104,24 @@ def test_same_config_same_summary(tmp_path):
     assert any(p["diverged_at_s"] is not None for p in open_loop.values())
     restarted = first["gaits"]["optimal"]["forward_simulation"]["restart_every_0.1s"]["phases"]
     assert all(p["diverged_at_s"] is None for p in restarted.values())
+
+
+def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler():
+    """SIGINT inside IPOPT's iterations: the solve raises KeyboardInterrupt (not a failed result), no further
+    iteration runs, Python's handler is back afterwards and the same problem solves again."""
+    cfg = parse_config({"gait": {"phases": PHASES},
+                        "ocp": {"nodes_per_phase": 3, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0}}})
+    prep = prepare(cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    seen = []
+
+    def interrupt_at_2(it) -> None:
+        seen.append(it.number)
+        if it.number == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        ocp.solve(progress=interrupt_at_2)
+    assert seen == [0, 1, 2]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert ocp.solve(progress=seen.append).success

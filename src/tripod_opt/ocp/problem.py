@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -64,6 +66,9 @@ DEFAULT_IPOPT = {
     "mu_strategy": "adaptive",
 }
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+# IPOPT's own verdict that the rows cannot all hold (locally): the only statuses the elastic diagnosis is for
+INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
+CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
 
 
 @dataclass
@@ -167,6 +172,18 @@ class OcpResult:
         """IPOPT was stopped from outside (an iteration callback asked it to), not by its own criteria."""
         return self.status == "User_Requested_Stop"
 
+    @property
+    def outcome(self) -> str:
+        """What the status means for the run: "solved", "infeasible" (IPOPT found the rows cannot all hold),
+        "capped" (an iteration or time limit ended it), "stopped" (asked from outside) or "failed" (numerical)."""
+        if self.success:
+            return "solved"
+        if self.status in INFEASIBLE:
+            return "infeasible"
+        if self.status in CAPPED:
+            return "capped"
+        return "stopped" if self.stopped else "failed"
+
 
 @dataclass(frozen=True)
 class Iteration:
@@ -207,6 +224,8 @@ class _IterationHook(ca.Callback):
 
     def eval(self, arg):
         self.count += 1
+        if _SigintDuringSolve.pending:  # Ctrl-C arrived while no Python callback ran: stop at this iteration
+            return [1]
         if self.progress is not None:
             violation = float("nan")
             if self.bounds is not None and self.sizes["g"]:
@@ -215,6 +234,55 @@ class _IterationHook(ca.Callback):
             self.progress(Iteration(self.count - 1, float(arg[1]), max(violation, 0.0),
                                     time.perf_counter() - self.started))
         return [1 if self.should_stop is not None and self.should_stop() else 0]
+
+
+class _Stages:
+    """Progress of the build: one line per finished stage with its seconds, so that a large grid (whose build
+    takes minutes) shows it moving; silent without a `progress` callback."""
+
+    def __init__(self, progress: Callable[[str], None] | None):
+        self.progress, self.last = progress, time.perf_counter()
+
+    def __call__(self, what: str) -> None:
+        now = time.perf_counter()
+        if self.progress is not None:
+            self.progress(f"OCP: {what} ({now - self.last:.2f} s)")
+        self.last = now
+
+
+class _SigintDuringSolve:
+    """Ctrl-C during `solve`: IPOPT ends at once and the solve raises KeyboardInterrupt after it returns.
+
+    Python's default handler raises KeyboardInterrupt wherever Python code runs; during a solve that is inside
+    one of CasADi's callbacks (the bridge, the lifted route's derivatives, the iteration hook), where CasADi
+    turns it into an evaluation error: IPOPT gives up (NonIpopt_Exception_Thrown) and the interrupt would be
+    lost, reported as a failed solve. This handler raises the same way and records that it did, so `solve`
+    re-raises once IPOPT has returned. Installed only over Python's default handler in the main thread: a
+    process that ignores SIGINT (a Dask worker) keeps ignoring it.
+    """
+
+    pending = False  # a SIGINT arrived during the current solve
+
+    def __enter__(self) -> _SigintDuringSolve:
+        self.previous = None
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            type(self).pending = False
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    @classmethod
+    def _handle(cls, signum, frame) -> None:
+        cls.pending = True
+        raise KeyboardInterrupt
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if self.previous is None:  # not installed (another thread, or SIGINT handled elsewhere)
+            return
+        signal.signal(signal.SIGINT, self.previous)
+        pending, type(self).pending = type(self).pending, False
+        if pending and kind is None:
+            raise KeyboardInterrupt
 
 
 class GaitOcp:
@@ -232,7 +300,7 @@ class GaitOcp:
                  relaxation: Relaxation | None = None,
                  catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
                  start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None):
-        started = time.perf_counter()
+        stage = _Stages(progress)
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
         self.lifted = cfg.ocp.route == "lifted"
@@ -246,18 +314,17 @@ class GaitOcp:
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.grid = self.transcription.points(gait)
         self.guess = self._initial_guess(start)
+        stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
         self.channels = self._add_channels(variables)
+        stage(f"{len(self.channels)} channels")
         self.points = self._add_auxiliaries(variables, self._add_points(variables))
+        stage("the motion and the forces at the points")
         self.blocks = self._add_constraints(variables, rows)
+        stage(f"{len(self.blocks)} row blocks of {len(self.enabled)} families")
         objective = self._add_objective(variables, rows)
-        if progress is not None:
-            progress(f"OCP: initial guess ({self.guess.source}), {len(self.blocks)} row blocks of "
-                     f"{len(self.enabled)} families and the objective built ({time.perf_counter() - started:.2f} s)")
-        started = time.perf_counter()
-        self._finish(variables, rows, objective)
-        if progress is not None and self.lifted:
-            progress(f"OCP: derivative plans of the lifted route ready ({time.perf_counter() - started:.2f} s)")
+        stage("objective")
+        self._finish(variables, rows, objective, stage)
 
     def _parametrised(self, family: ConstraintFamily) -> ConstraintFamily:
         """The family with its PARAMETERS fields replaced by NLP parameters holding their values."""
@@ -472,7 +539,8 @@ class GaitOcp:
         return sum((self.params.add(f"weight.{name}", getattr(weights, name)) * term
                     for name, term in self.terms.items()), self.sym(0))
 
-    def _finish(self, variables: Variables, rows: Rows, objective: ca.MX) -> None:
+    def _finish(self, variables: Variables, rows: Rows, objective: ca.MX,
+                stage: Callable[[str], None] = lambda _what: None) -> None:
         self.x = variables.vector()
         self.lbx, self.ubx, self.x0 = variables.arrays()
         self.g = ca.vertcat(*rows.expr)
@@ -485,13 +553,14 @@ class GaitOcp:
         self.nlp = None
         if self.lifted:
             self.nlp = LiftedNlp(self.x, self.lift, self.f, self.g, self.p, self.bridge.point_model(),
-                                 self.bridge.stats)
+                                 self.bridge.stats, progress=lambda what: stage(f"lifted route: {what}"))
         self._objective_raw = objective
         self._value_functions: dict[str, ca.Function] = {}
         self._solvers: dict[tuple, tuple] = {}
         self.p0 = self._scaled(self.params.array())
         self.objective_scale = float(self.p0[-1])
         self._term_exprs = ca.vertcat(*self.terms.values())
+        stage("objective scaled at the initial guess")
 
     def _scaled(self, p: np.ndarray) -> np.ndarray:
         """p with its last entry, the objective's scale, set to 1 / (objective at the warm start)."""
@@ -591,7 +660,8 @@ class GaitOcp:
               should_stop: Callable[[], bool] | None = None) -> OcpResult:
         """Solve with IPOPT from the warm start of the problem, or from `warm` (a result of the same NLP shape:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
-        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). The solver is built on the
+        when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). Ctrl-C ends IPOPT at once and
+        raises KeyboardInterrupt here (`_SigintDuringSolve`), never a result. The solver is built on the
         first call and reused by the next ones (also by `with_config` copies)."""
         options = self._options(warm=warm is not None)
         start_args = {"x0": self.x0}
@@ -605,7 +675,8 @@ class GaitOcp:
             hook.bounds, hook.started = (self.lbg, self.ubg), time.perf_counter()
         self.bridge.stats.reset()
         start = time.perf_counter()
-        sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
+        with _SigintDuringSolve():
+            sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
@@ -624,6 +695,13 @@ class GaitOcp:
             lam_x=np.array(sol["lam_x"]).ravel(),
             lam_g=np.array(sol["lam_g"]).ravel(),
         )
+
+    def row_violation(self, x: np.ndarray) -> float:
+        """Largest violation of a row's bounds at x, in the scaled rows IPOPT sees (the iteration lines' figure)."""
+        if not self.g.numel():
+            return 0.0
+        g = self.values(x, self.g, key="rows")[0].ravel()
+        return float(max(np.max(np.maximum(self.lbg - g, g - self.ubg)), 0.0))
 
     def cost_terms(self, x: np.ndarray) -> dict[str, float]:
         values = self.values(x, self._term_exprs, key="terms")[0].ravel()

@@ -16,7 +16,9 @@ import math
 import os
 import secrets
 import shutil
+import signal
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -58,10 +60,12 @@ def staged_folder(final: Path):
     staging = _new_folder(final)
     try:
         yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+    except BaseException:  # KeyboardInterrupt too: an interrupted run leaves nothing behind
+        with _sigint_deferred():  # a second Ctrl-C must not stop the clean-up half way
+            shutil.rmtree(staging, ignore_errors=True)
         raise
-    _put_in_place(staging, final)
+    with _sigint_deferred():  # Ctrl-C between the two renames would leave neither folder in place
+        _put_in_place(staging, final)
 
 
 # What a run writes (docs/model.md "Outputs"); anything else in a results folder is the user's.
@@ -135,3 +139,22 @@ def check_results_folder(final: Path) -> None:
     finally:
         for folder in reversed(made):
             folder.rmdir()
+
+
+@contextmanager
+def _sigint_deferred():
+    """SIGINT held back while the block runs, then handled as it would have been (KeyboardInterrupt).
+
+    A Python-level handler, not a blocked signal mask: the C signal may land in any thread (BLAS, CasADi), but
+    Python runs handlers in the main thread only, so only the main thread can defer them."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
+        yield  # None: a handler installed outside Python, which could not be put back
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, _frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):
+        previous(signal.SIGINT, None)
