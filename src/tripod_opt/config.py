@@ -323,7 +323,10 @@ def validate(cfg: Config) -> None:
     _require(o.start in ("baseline",), "ocp.start", f"unknown warm start {o.start!r} (allowed: baseline)")
     _require(o.hessian in ("exact", "limited-memory"), "ocp.hessian",
              f"must be 'exact' or 'limited-memory', got {o.hessian!r}")
-    _require(o.route in ("lifted", "reference"), "ocp.route", f"must be 'lifted' or 'reference', got {o.route!r}")
+    _require(o.route in ("lifted", "reference", "fatrop"), "ocp.route",
+             f"must be 'lifted', 'reference' or 'fatrop', got {o.route!r}")
+    _require(o.route != "fatrop" or o.hessian == "exact", "ocp.hessian",
+             f"the fatrop route needs the exact Hessian, got {o.hessian!r}")
     _require(o.trunk.mode in ("paper", "free"), "ocp.trunk.mode", f"must be 'paper' or 'free', got {o.trunk.mode!r}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)

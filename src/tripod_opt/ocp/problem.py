@@ -51,6 +51,7 @@ from tripod_opt.ocp.constraints import (
 from tripod_opt.ocp.costs import CostRows, cost_terms
 from tripod_opt.ocp.lifted import N_U, N_Z, Lift, LiftedNlp, nlp_functions
 from tripod_opt.ocp.points import Points, TrunkEnds
+from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
 
@@ -235,7 +236,7 @@ class GaitOcp:
         started = time.perf_counter()
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.relaxation = relaxation
-        self.lifted = cfg.ocp.route == "lifted"
+        self.lifted = cfg.ocp.route in ("lifted", "fatrop")  # fatrop re-orders the lifted NLP (stagewise.py)
         self.sym = ca.SX if self.lifted else ca.MX
         self.params = Parameters(self.sym)
         self.transcription = Transcription(Scheme(cfg.ocp.scheme), cfg.ocp.nodes_per_phase,
@@ -559,6 +560,8 @@ class GaitOcp:
     def build_solver(self, warm: bool = False, hooked: bool = False) -> float:
         """Build the IPOPT solver that `solve` (with a warm start, or with a progress hook) will use, once;
         returns the seconds it took (0 when it was already built)."""
+        if self.cfg.ocp.route == "fatrop":
+            return build_stagewise(self)
         options = self._options(warm)
         if (repr(sorted(options.items())), hooked) in self._solvers:
             return 0.0
@@ -593,6 +596,8 @@ class GaitOcp:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
         when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). The solver is built on the
         first call and reused by the next ones (also by `with_config` copies)."""
+        if self.cfg.ocp.route == "fatrop":
+            return solve_stagewise(self, warm)
         options = self._options(warm=warm is not None)
         start_args = {"x0": self.x0}
         if warm is not None:

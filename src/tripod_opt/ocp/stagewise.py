@@ -1,0 +1,499 @@
+"""The gait NLP re-ordered stage by stage, for fatrop (`ocp.route = "fatrop"`).
+
+fatrop (Vanroye et al., 2023) solves NLPs whose variables and rows come stage by stage,
+
+    w = (x_0, u_0, x_1, u_1, …, x_K),  rows of stage k: x_{k+1} − F_k(x_k, u_k) = 0, then
+    path rows of (x_k, u_k) only,
+
+with a Lagrangian Hessian that is block diagonal by stage; its Riccati recursion then costs O(K) instead of a
+general sparse factorisation. `GaitOcp` groups its variables by channel (the trunk over the whole cycle, one
+swing channel per phase, the forces per point), its point rows read the next node's acceleration, and the
+periodic rows tie the last stage to the first, so its NLP has no such structure as it stands.
+
+`StagewiseNlp` builds the same optimisation problem in that form, without changing any row:
+
+- a stage is an interval of the trunk's grid (every phase's nodes), and a final stage K;
+- every constraint point, with its rows (and the terms of the objective it carries), belongs to the interval
+  that holds it; a row of x alone (collocation continuity) to the earliest stage that still uses all of its
+  variables; a row that reads points of several stages (the periodic rows read the first and the last point)
+  to the final stage, its reads of the trunk's pose and rate there replaced by the point vectors z = B x + b
+  they equal (the assembly passes them through unchanged, which is checked);
+- each original variable v lives as a control in the first stage s that uses it (its *home*: it keeps its
+  bounds and initial guess there) and, when a later stage uses it too, as a state carried unchanged up to its
+  last use by the gap-closing rows x_{s+1}[v] − (copy of v in stage s) = 0: the start state of the periodic
+  rows and the epigraph variable of the peak |τ| term are such carried constants;
+- each row of stage s is the original row with every variable read from its copy in stage s.
+
+At a point where the copies agree (every feasible point) the rows and the objective are the original ones, so
+the problems have the same optima. The derivatives come from the same `LiftedNlp` machinery as IPOPT's lifted
+route (the rows are rebuilt as SX expressions of the stage-wise vector; the point assembly, Pinocchio and the
+C++ library are shared), so the Hessian is exact; fatrop needs the gradient of the Lagrangian beside it and a
+full symmetric Hessian (IPOPT takes the upper triangle).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from tripod_opt.ocp.lifted import N_T, N_U, N_Z, Lift, LiftedNlp, NlpCallback
+
+# mu_init: fatrop's default barrier start (1e-1) takes longer on this NLP from the baseline; tolerance: IPOPT's
+FATROP_DEFAULTS = {"mu_init": 1e-2, "tolerance": 1e-8, "max_iter": 1000, "print_level": 0}
+
+
+@dataclass(frozen=True)
+class StageLayout:
+    """Where everything of the original NLP is in the stage-wise one (K + 1 stages)."""
+
+    nx: tuple[int, ...]  # states per stage
+    nu: tuple[int, ...]  # controls per stage
+    ng: tuple[int, ...]  # path rows per stage
+    home: np.ndarray  # (n_x,) index in w of each original variable's home copy (a control)
+    copies: np.ndarray  # (n_x, K + 1) index in w of the copy of v in stage s, −1 where there is none
+    row_index: np.ndarray  # (n_g,) index in the stage-wise rows of each original row
+    row_stage: np.ndarray  # (n_g,) stage of each original row
+    point_stage: np.ndarray  # (M,) stage of each constraint point
+
+    @property
+    def n_stages(self) -> int:
+        return len(self.nx)
+
+    @property
+    def n_w(self) -> int:
+        return int(sum(self.nx) + sum(self.nu))
+
+
+def _stage_offsets(nx, nu) -> np.ndarray:
+    return np.cumsum([0, *[a + b for a, b in zip(nx, nu)]])
+
+
+def point_stages(ocp) -> np.ndarray:
+    """The interval of the trunk's grid holding each constraint point; a phase's end point belongs to its last
+    interval (it is evaluated there), a node inside a phase to the interval it starts."""
+    nodes = ocp.transcription.trunk_grid(ocp.gait).node_times
+    n, per = ocp.transcription.nodes_per_phase, ocp.transcription.points_per_interval
+    stage = np.zeros(ocp.grid.size, dtype=np.int64)
+    for phase in ocp.gait.phases:
+        cols = ocp.grid.cols(phase.index)
+        first = int(np.argmin(np.abs(nodes - phase.start_s)))
+        stage[cols] = first + np.minimum(np.arange(cols.size) // per, n - 1)
+    return np.clip(stage, 0, nodes.size - 2)
+
+
+def _pass_through(lift: Lift) -> dict[str, list[tuple[int, int]]]:
+    """Per point-assembly function, the pairs (i, j) with u_i = z_j exactly (the trunk's pose, rate and
+    acceleration, the swing joints, the stance forces)."""
+    z, feet = ca.SX.sym("z", N_Z), ca.SX.sym("feet", 6)
+    pairs = {}
+    for _, _, fn, _ in lift.phases:
+        if fn.name() in pairs:
+            continue
+        u = fn(z, feet)
+        pairs[fn.name()] = [(i, j) for i in range(N_U) for j in range(N_Z) if ca.is_equal(u[i], z[j])]
+    return pairs
+
+
+def _rows_of(sp: ca.Sparsity) -> list[np.ndarray]:
+    """Per row of a sparsity, its columns."""
+    rows, cols = (np.asarray(a, dtype=np.int64) for a in sp.get_triplet())
+    order = np.argsort(rows, kind="stable")
+    splits = np.searchsorted(rows[order], np.arange(1, sp.size1()))
+    return np.split(cols[order], splits)
+
+
+class StagewiseNlp:
+    """The stage-wise form of a lifted-route `GaitOcp`'s NLP (module docstring) and its fatrop solver."""
+
+    def __init__(self, ocp):
+        if ocp.lift is None or ocp.nlp is None:
+            raise ValueError("stagewise: the NLP must be built on the lifted route (SX rows of x, U, T, p)")
+        self.ocp = ocp
+        lift, x, g = ocp.lift, ocp.x, ocp.g
+        n_x, n_g = int(x.numel()), int(g.numel())
+        k_last = ocp.transcription.trunk_grid(ocp.gait).node_times.size - 1  # the final stage K
+        self.point_stage = point_stages(ocp)
+        uv, tv = ca.vec(lift.u), ca.vec(lift.tau)
+        # rows reading points of different stages: their pass-through reads of U become z = B x + b
+        points_of = [np.unique(np.concatenate([cu // N_U, ct // N_T])) for cu, ct in
+                     zip(_rows_of(ca.jacobian_sparsity(g, uv)), _rows_of(ca.jacobian_sparsity(g, tv)))]
+        spread = [r for r in range(n_g) if np.unique(self.point_stage[points_of[r]]).size > 1]
+        spread_set = set(spread)
+        rows = ca.vertsplit(g)
+        if spread:
+            pairs = _pass_through(lift)
+            old, new = [], []
+            for start, count, fn, _ in lift.phases:
+                for point in range(start, start + count):
+                    for i, j in pairs[fn.name()]:
+                        old.append(lift.u[i, point])
+                        new.append(lift.zexpr[j, point])
+            replaced = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in spread]), ca.vertcat(*old),
+                                                  ca.vertcat(*new)))
+            for r, expr in zip(spread, replaced):
+                if ca.depends_on(expr, ca.vertcat(uv, tv)):
+                    raise ValueError(f"stagewise: row {r} reads points of several stages beyond their pass-through "
+                                     "entries; it has no stage")
+                rows[r] = expr
+        g = ca.vertcat(*rows)
+        jx = _rows_of(ca.jacobian_sparsity(g, x))
+        z_vars = _rows_of(ca.jacobian_sparsity(ca.vec(lift.zexpr), x))  # z is point-major: row = point·21 + i
+        row_stage = np.full(n_g, -1, dtype=np.int64)
+        for r in range(n_g):
+            if r in spread_set:
+                row_stage[r] = k_last
+            elif points_of[r].size:
+                row_stage[r] = self.point_stage[points_of[r][0]]
+        # where each variable is read by points and by point rows
+        uses: list[set[int]] = [set() for _ in range(n_x)]
+        for zi, cols in enumerate(z_vars):
+            for v in cols:
+                uses[v].add(int(self.point_stage[zi // N_Z]))
+        for r in np.flatnonzero(row_stage >= 0):
+            for v in jx[r]:
+                uses[v].add(int(row_stage[r]))
+        for r in np.flatnonzero(row_stage < 0):  # rows of x alone: the earliest stage that still uses them all
+            last = [max(uses[v]) for v in jx[r] if uses[v]]
+            row_stage[r] = min(last) if last else 0
+        for r in np.flatnonzero(row_stage >= 0):
+            for v in jx[r]:
+                uses[v].add(int(row_stage[r]))
+        self.layout = self._layout(uses, row_stage, k_last)
+        self._build(g, x, lift)
+
+    # --- the layout ---------------------------------------------------------------------------------
+
+    def _layout(self, uses: list[set[int]], row_stage: np.ndarray, k_last: int) -> StageLayout:
+        n_x, n_s = len(uses), k_last + 1
+        home_stage = np.array([min(min(u), k_last - 1) if u else 0 for u in uses], dtype=np.int64)
+        last_stage = np.array([max(max(u), h) if u else h for u, h in zip(uses, home_stage)], dtype=np.int64)
+        states = [np.flatnonzero((home_stage < s) & (last_stage >= s)) for s in range(n_s)]
+        controls = [np.flatnonzero(home_stage == s) for s in range(n_s)]
+        nx, nu = tuple(int(a.size) for a in states), tuple(int(a.size) for a in controls)
+        offsets = _stage_offsets(nx, nu)
+        copies = np.full((n_x, n_s), -1, dtype=np.int64)
+        for s in range(n_s):
+            copies[states[s], s] = offsets[s] + np.arange(nx[s])
+            copies[controls[s], s] = offsets[s] + nx[s] + np.arange(nu[s])
+        home = copies[np.arange(n_x), home_stage]
+        ng = tuple(int(np.count_nonzero(row_stage == s)) for s in range(n_s))
+        # stage-wise rows: for k < K the gap-closing rows (x_{k+1}), then stage k's path rows; stage K's path rows
+        row_index = np.empty(row_stage.size, dtype=np.int64)
+        start = 0
+        for s in range(n_s):
+            start += nx[s + 1] if s + 1 < n_s else 0
+            mine = np.flatnonzero(row_stage == s)
+            row_index[mine] = start + np.arange(mine.size)
+            start += mine.size
+        self._states = states
+        return StageLayout(nx, nu, ng, home, copies, row_index, row_stage, self.point_stage)
+
+    # --- the stage-wise NLP -------------------------------------------------------------------------
+
+    def _build(self, g: ca.SX, x: ca.SX, lift: Lift) -> None:
+        ocp, lay = self.ocp, self.layout
+        n_s, n_w = lay.n_stages, lay.n_w
+        w = ca.SX.sym("w", n_w)
+        self.w = w
+        rows = ca.vertsplit(g)
+        z_cols = [None] * ocp.grid.size
+        path: list[list] = [[] for _ in range(n_s)]
+        for s in range(n_s):
+            read = np.where(lay.copies[:, s] >= 0, lay.copies[:, s], lay.home)  # x as stage s reads it
+            mine = np.flatnonzero(lay.row_stage == s)
+            points = np.flatnonzero(lay.point_stage == s)
+            exprs = [rows[r] for r in mine] + [lift.zexpr[:, p] for p in points]
+            if not exprs:
+                continue
+            out = ca.substitute(exprs, [x], [w[read.tolist()]])
+            path[s] = out[:mine.size]
+            for p, col in zip(points, out[mine.size:]):
+                z_cols[p] = col
+        g_w, lbg, ubg = [], [], []
+        for s in range(n_s):
+            if s + 1 < n_s:
+                nxt = self._states[s + 1]
+                g_w += [w[int(lay.copies[v, s + 1])] - w[int(lay.copies[v, s])] for v in nxt]
+                lbg.append(np.zeros(nxt.size))
+                ubg.append(np.zeros(nxt.size))
+            mine = np.flatnonzero(lay.row_stage == s)
+            g_w += path[s]
+            lbg.append(ocp.lbg[mine])
+            ubg.append(ocp.ubg[mine])
+        self.g = ca.vertcat(*g_w)
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.f = ca.substitute(ocp.f, x, w[lay.home.tolist()])
+        self.lbx, self.ubx = np.full(n_w, -np.inf), np.full(n_w, np.inf)
+        self.lbx[lay.home], self.ubx[lay.home] = ocp.lbx, ocp.ubx
+        zexpr = ca.hcat(z_cols)
+        self.nlp = LiftedNlp(w, Lift(zexpr, lift.u, lift.tau, lift.phases), self.f, self.g, ocp.p,
+                             ocp.bridge.point_model(), ocp.bridge.stats)
+        self._check_structure()
+
+    def to_stagewise(self, x: np.ndarray) -> np.ndarray:
+        """The stage-wise vector whose every copy of v holds x[v]."""
+        lay = self.layout
+        w = np.zeros(lay.n_w)
+        v, s = np.nonzero(lay.copies >= 0)
+        w[lay.copies[v, s]] = np.asarray(x, dtype=float)[v]
+        return w
+
+    def from_stagewise(self, w: np.ndarray) -> np.ndarray:
+        return np.asarray(w, dtype=float)[self.layout.home]
+
+    def stage_of_variable(self) -> np.ndarray:
+        """(n_w,) the stage each stage-wise variable belongs to."""
+        lay = self.layout
+        offsets = _stage_offsets(lay.nx, lay.nu)
+        return np.searchsorted(offsets, np.arange(lay.n_w), side="right") - 1
+
+    def _check_structure(self) -> None:
+        """The Hessian is block diagonal by stage (fatrop would drop anything else without a word)."""
+        stage = self.stage_of_variable()
+        rows, cols = (np.asarray(a) for a in self.nlp.hess_sparsity.get_triplet())
+        if np.any(stage[rows] != stage[cols]):
+            raise ValueError("stagewise: the Lagrangian Hessian couples different stages")
+
+    # --- fatrop -------------------------------------------------------------------------------------
+
+    def solver(self, options: dict) -> tuple:
+        """fatrop's nlpsol on this NLP, with the callbacks it must outlive."""
+        lay = self.layout
+        n_p = self.ocp.p0.size
+        jac = NlpCallback("jac_g", self.nlp, n_p)
+        xs, ps = ca.MX.sym("x", self.nlp.n_x), ca.MX.sym("p", n_p)
+        derivatives = {"nlp_grad_f": _Gradient(self.nlp, n_p),
+                       "nlp_jac_g": ca.Function("nlp_jac_g", [xs, ps], jac(xs, ps), ["x", "p"], ["g", "jac_g_x"]),
+                       "nlp_hess_l": _LagrangianHessian(self.nlp, n_p), "nlp_grad": _Values(self.nlp, n_p)}
+        functions = {"fg": _Oracle(self.nlp, n_p, derivatives), "jac_g_callback": jac, **derivatives}
+        solver_options = {
+            "structure_detection": "manual", "N": lay.n_stages - 1, "nx": list(lay.nx), "nu": list(lay.nu),
+            "ng": list(lay.ng), "fatrop": options, "error_on_fail": False, "print_time": False,
+            "calc_lam_p": False, "calc_lam_x": False,
+        }
+        return ca.nlpsol("gait_ocp_stagewise", "fatrop", functions["fg"], solver_options), functions
+
+    def solve(self, solver, p: np.ndarray, x0: np.ndarray) -> dict:
+        start = time.perf_counter()
+        sol = solver(x0=self.to_stagewise(x0), lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=p)
+        elapsed = time.perf_counter() - start
+        stats = solver.stats()
+        w = np.array(sol["x"]).ravel()
+        lam_w = np.array(sol["lam_g"]).ravel()
+        return {"x": self.from_stagewise(w), "f": float(sol["f"]), "seconds": elapsed, "stats": stats,
+                "lam_x": np.array(sol["lam_x"]).ravel()[self.layout.home], "lam_g": lam_w[self.layout.row_index]}
+
+
+def _lagrangian_gradient(nlp: LiftedNlp, x, p, lam_f: float, lam_g, jac_rows, jac_cols) -> np.ndarray:
+    jac = nlp.jacobian(x, p)
+    return lam_f * nlp.gradient(x, p) + np.bincount(jac_cols, weights=jac * lam_g[jac_rows], minlength=nlp.n_x)
+
+
+def _symmetric(triu: ca.Sparsity) -> tuple[ca.Sparsity, np.ndarray]:
+    """The full symmetric pattern of an upper triangle, and for each of its non-zeros the triangle's."""
+    rows, cols = (np.asarray(a, dtype=np.int64) for a in triu.get_triplet())
+    off = rows != cols
+    r = np.concatenate([rows, cols[off]])
+    c = np.concatenate([cols, rows[off]])
+    source = np.concatenate([np.arange(rows.size), np.flatnonzero(off)])
+    n = triu.size1()
+    order = np.lexsort((r, c))  # CasADi's column-major order
+    full = ca.Sparsity.triplet(n, n, r[order].tolist(), c[order].tolist())
+    return full, source[order]
+
+
+class _Oracle(NlpCallback):
+    """The NLP (x, p) → (f, g) for nlpsol, handing fatrop our derivative functions when it asks for them by name
+    (nlpsol would otherwise differentiate the callback, which has no derivatives)."""
+
+    def __init__(self, nlp: LiftedNlp, n_p: int, derivatives: dict[str, ca.Function]):
+        self.derivatives = derivatives
+        NlpCallback.__init__(self, "fg", nlp, n_p)
+
+    def get_factory(self, name, s_in, s_out, aux, opts):
+        if name in self.derivatives:
+            return self.derivatives[name]
+        return NlpCallback.get_factory(self, name, s_in, s_out, aux, opts)
+
+
+class _Gradient(ca.Callback):
+    """fatrop's `nlp_grad_f`: (x, p) → ∇f (one output, IPOPT's has f beside it)."""
+
+    def __init__(self, nlp: LiftedNlp, n_p: int):
+        ca.Callback.__init__(self)
+        self.nlp, self.n_p = nlp, n_p
+        self.construct("nlp_grad_f", {})
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return "grad_f_x"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense((self.nlp.n_x, self.n_p)[i], 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.nlp.n_x, 1)
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        x = np.frombuffer(arg[0], dtype=np.float64)
+        p = np.frombuffer(arg[1], dtype=np.float64) if arg[1] is not None else np.zeros(0)
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = self.nlp.gradient(x, p)
+        return 0
+
+
+class _LagrangianHessian(ca.Callback):
+    """fatrop's `nlp_hess_l`: (x, p, σ, λ) → (∇ₓ(σ f + λᵀ g), ∇²ₓ(σ f + λᵀ g)) with the full symmetric Hessian."""
+
+    def __init__(self, nlp: LiftedNlp, n_p: int):
+        ca.Callback.__init__(self)
+        self.nlp, self.n_p = nlp, n_p
+        self.full, self.source = _symmetric(nlp.hess_sparsity)
+        jr, jc = (np.asarray(a, dtype=np.int64) for a in nlp.jac_sparsity.get_triplet())
+        self.jac_rows, self.jac_cols = jr, jc
+        self.construct("nlp_hess_l", {})
+
+    def get_n_in(self) -> int:
+        return 4
+
+    def get_n_out(self) -> int:
+        return 2
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return ("grad_gamma_x", "hess_gamma_x_x")[i]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense((self.nlp.n_x, self.n_p, 1, self.nlp.n_g)[i], 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.nlp.n_x, 1) if i == 0 else self.full
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        nlp = self.nlp
+        x = np.frombuffer(arg[0], dtype=np.float64)
+        p = np.frombuffer(arg[1], dtype=np.float64) if arg[1] is not None else np.zeros(0)
+        lam_f = float(np.frombuffer(arg[2], dtype=np.float64)[0]) if arg[2] is not None else 0.0
+        lam_g = np.frombuffer(arg[3], dtype=np.float64) if arg[3] is not None else np.zeros(nlp.n_g)
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = _lagrangian_gradient(nlp, x, p, lam_f, lam_g, self.jac_rows,
+                                                                              self.jac_cols)
+        if res[1] is not None:
+            np.frombuffer(res[1], dtype=np.float64)[:] = nlp.hessian(x, p, lam_f, lam_g)[self.source]
+        return 0
+
+
+def fatrop_options(ipopt: dict) -> dict:
+    """FATROP_DEFAULTS with the IPOPT options that have a fatrop counterpart (max_iter, tol) taken over."""
+    options = dict(FATROP_DEFAULTS)
+    if "max_iter" in ipopt:
+        options["max_iter"] = int(ipopt["max_iter"])
+    if "tol" in ipopt:
+        options["tolerance"] = float(ipopt["tol"])
+    return options
+
+
+def build_stagewise(ocp) -> float:
+    """The stage-wise NLP and fatrop's solver of `ocp`, built once and kept beside its IPOPT solvers (shared by
+    its `with_config` copies); returns the seconds it took (0 when already built)."""
+    if "fatrop" in ocp._solvers:
+        return 0.0
+    start = time.perf_counter()
+    stagewise = StagewiseNlp(ocp)
+    solver, functions = stagewise.solver(fatrop_options(ocp.cfg.ocp.ipopt))
+    ocp._solvers["fatrop"] = (stagewise, solver, functions)
+    return time.perf_counter() - start
+
+
+def solve_stagewise(ocp, warm=None):
+    """`GaitOcp.solve` on the fatrop route: from the problem's warm start or from `warm`'s primal values (fatrop
+    takes no dual start here), with no iteration hook."""
+    from tripod_opt.ocp.problem import OcpResult
+
+    build_stagewise(ocp)
+    stagewise, solver, _ = ocp._solvers["fatrop"]
+    x0 = ocp.x0
+    if warm is not None:
+        if warm.x.size != ocp.x.numel():
+            raise ValueError("warm start: the previous solution has another NLP shape")
+        x0 = warm.x
+    ocp.bridge.stats.reset()
+    out = stagewise.solve(solver, ocp.p0, x0)
+    stats = out["stats"]
+    success = bool(stats.get("success", False))
+    status = "Solve_Succeeded" if success else f"fatrop_{stats.get('return_status', 'unknown')}"
+    x = out["x"]
+    return OcpResult(status=status, success=success, iterations=int(stats.get("iter_count", -1)),
+                     solve_time_s=out["seconds"], bridge_time_s=ocp.bridge.stats.total_seconds,
+                     cost_terms=ocp.cost_terms(x), objective=out["f"], x=x, worst_violation=ocp.violations(x),
+                     start=ocp.guess.source if warm is None else "previous solution",
+                     lam_x=out["lam_x"], lam_g=out["lam_g"])
+
+
+class _Values(ca.Callback):
+    """nlpsol's `nlp_grad` (its f and g at the solution): (x, p, σ, λ) → (f, g, ∇ₓ(σ f + λᵀ g), NaN for the
+    gradient in p, which nothing here asks for: calc_lam_p is off)."""
+
+    def __init__(self, nlp: LiftedNlp, n_p: int):
+        ca.Callback.__init__(self)
+        self.nlp, self.n_p = nlp, n_p
+        jr, jc = (np.asarray(a, dtype=np.int64) for a in nlp.jac_sparsity.get_triplet())
+        self.jac_rows, self.jac_cols = jr, jc
+        self.construct("nlp_grad", {})
+
+    def get_n_in(self) -> int:
+        return 4
+
+    def get_n_out(self) -> int:
+        return 4
+
+    def get_name_in(self, i: int) -> str:
+        return ("x", "p", "lam_f", "lam_g")[i]
+
+    def get_name_out(self, i: int) -> str:
+        return ("f", "g", "grad_gamma_x", "grad_gamma_p")[i]
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense((self.nlp.n_x, self.n_p, 1, self.nlp.n_g)[i], 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense((1, self.nlp.n_g, self.nlp.n_x, self.n_p)[i], 1)
+
+    def has_eval_buffer(self) -> bool:
+        return True
+
+    def eval_buffer(self, arg, res) -> int:
+        nlp = self.nlp
+        x = np.frombuffer(arg[0], dtype=np.float64)
+        p = np.frombuffer(arg[1], dtype=np.float64) if arg[1] is not None else np.zeros(0)
+        lam_f = float(np.frombuffer(arg[2], dtype=np.float64)[0]) if arg[2] is not None else 0.0
+        lam_g = np.frombuffer(arg[3], dtype=np.float64) if arg[3] is not None else np.zeros(nlp.n_g)
+        outs = [None if r is None or len(r) == 0 else np.frombuffer(r, dtype=np.float64) for r in res]
+        if outs[0] is not None:
+            outs[0][:] = nlp.f(x, p)
+        if outs[1] is not None:
+            outs[1][:] = nlp.g(x, p)
+        if outs[2] is not None:
+            outs[2][:] = _lagrangian_gradient(nlp, x, p, lam_f, lam_g, self.jac_rows, self.jac_cols)
+        if outs[3] is not None:
+            outs[3][:] = np.nan
+        return 0
