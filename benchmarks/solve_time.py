@@ -11,7 +11,8 @@ Prints, in one run, for `experiments/optimal_gait.toml` (N = its `ocp.nodes_per_
    the route of the earlier releases), and whether their ∫Στ² agree within 0.1 %;
 2. a warm-started re-solve after the ZMP margin changes from 5 mm to 6 mm (the same built solver, the
    margin is an NLP parameter; primal and dual start from the 5 mm solution), against a cold solve at 6 mm;
-3. the stage-wise route for fatrop, beside IPOPT (or why it could not run);
+3. the stage-wise route for fatrop (median of 5, as IPOPT's), beside IPOPT (or why it could not run), with its
+   stage structure and where its time goes;
 4. N = 10, 20, 40, 80 nodes per phase: build, solve, iterations, ms per iteration, and the growth
    exponent of the solve time and of the time per iteration in N;
 5. the dynamics from ADAM's symbolic CasADi functions (reference route, CasADi's exact Hessian) against
@@ -180,8 +181,8 @@ def warm_resolve(cfg: Config, lifted: Built, previous: OcpResult, repeats: int) 
           f"build = the warm-start options' nlpsol on the same NLP, once per study")
 
 
-def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float) -> None:
-    print("\n3. Stage-wise route for fatrop (ocp.route = \"fatrop\"), beside IPOPT")
+def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float, repeats: int) -> None:
+    print(f"\n3. Stage-wise route for fatrop (ocp.route = \"fatrop\"), beside IPOPT, from cold, median of {repeats}")
     fat_cfg = with_options(cfg, route="fatrop")
     try:
         validate(fat_cfg)
@@ -194,11 +195,24 @@ def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float)
     except (ConfigError, ValueError, RuntimeError) as error:
         print(f"   could not be built: {error}")
         return
-    res = timed(built.ocp.solve)
-    print(line("fatrop (stage-wise)", built.total_s, res.wall_s, res.cpu_s, res.result))
+    last, wall, cpu = repeated(built.ocp.solve, repeats)
+    res = last.result
+    print(line("fatrop (stage-wise)", built.total_s, wall, cpu, res))
     print(line("IPOPT (lifted, section 1)", 0.0, ipopt_wall, math.nan, ipopt))
-    print(f"   ∫Στ² fatrop vs IPOPT rel. diff {rel(tau_sq(res.result), tau_sq(ipopt)):.1e} ≤ {AGREE_REL:g}: "
-          f"{verdict(rel(tau_sq(res.result), tau_sq(ipopt)) <= AGREE_REL)}")
+    agree = rel(tau_sq(res), tau_sq(ipopt))
+    stagewise, solver, _ = built.ocp._solvers["fatrop"]
+    lay = stagewise.layout
+    own = solver.stats().get("fatrop", {})
+    callbacks = sum(float(own.get(k, 0.0)) for k in ("eval_hess_time", "eval_jac_time", "eval_cv_time",
+                                                     "eval_grad_time", "eval_obj_time"))
+    print(f"   {lay.n_stages - 1} stages + the final one; states {min(lay.nx[1:])}–{max(lay.nx)}, controls "
+          f"{min(lay.nu[:-1])}–{max(lay.nu)}, path rows {min(lay.ng)}–{max(lay.ng)} per stage; {lay.n_w} variables "
+          f"({lay.n_w - ipopt.x.size} copies carried between stages)")
+    riccati, total = float(own.get("compute_sd_time", math.nan)), float(own.get("time_total", math.nan))
+    print(f"   last solve {total:.3f} s: search directions (fatrop's Riccati recursion) {riccati:.3f} s, the NLP "
+          f"callbacks {callbacks:.3f} s, the rest {total - riccati - callbacks:.3f} s; fatrop / IPOPT solve time "
+          f"{wall / ipopt_wall:.1f}×")
+    print(f"   ∫Στ² fatrop vs IPOPT rel. diff {agree:.1e} ≤ {AGREE_REL:g}: {verdict(agree <= AGREE_REL)}")
 
 
 def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
@@ -305,7 +319,7 @@ def main() -> None:
     lifted, cold = default_grid(robot, cfg, repeats)
     cold_wall = cold.solve_time_s
     warm_resolve(cfg, lifted, cold, repeats)
-    fatrop_route(robot, cfg, cold, cold_wall)
+    fatrop_route(robot, cfg, cold, cold_wall, repeats)
     grids(robot, cfg, QUICK_GRIDS if args.quick else GRIDS)
     adam(robot, cfg, cold, cold_wall)
     breakdown(lifted)

@@ -54,7 +54,8 @@ def _copies(stagewise: StagewiseNlp) -> np.ndarray:
     return p
 
 
-def _gap_rows(stagewise: StagewiseNlp) -> np.ndarray:
+def _carry_rows(stagewise: StagewiseNlp) -> np.ndarray:
+    """The gap-closing rows that only carry a copy (x_{k+1}[v] − v in stage k), not an original row."""
     mask = np.ones(stagewise.nlp.n_g, dtype=bool)
     mask[stagewise.layout.row_index] = False
     return np.flatnonzero(mask)
@@ -67,8 +68,9 @@ def test_every_variable_has_one_home_with_its_bounds(every_term):
     np.testing.assert_array_equal(stagewise.lbx[lay.home], ocp.lbx)
     np.testing.assert_array_equal(stagewise.ubx[lay.home], ocp.ubx)
     assert np.unique(lay.row_index).size == ocp.g.numel()
-    assert sum(lay.ng) == ocp.g.numel() and lay.nu[-1] == 0
-    assert stagewise.nlp.n_g == ocp.g.numel() + sum(lay.nx[1:])
+    closing = int(np.count_nonzero(lay.closing))  # the continuity rows that define the next node's q and v
+    assert closing > 0 and sum(lay.ng) + closing == ocp.g.numel() and lay.nu[-1] == 0
+    assert stagewise.nlp.n_g == ocp.g.numel() + sum(lay.nx[1:]) - closing
 
 
 def test_same_rows_objective_and_derivatives_where_the_copies_agree(every_term):
@@ -82,7 +84,7 @@ def test_same_rows_objective_and_derivatives_where_the_copies_agree(every_term):
     rows = stagewise.layout.row_index
     assert nlp.f(w, p) == pytest.approx(ref.f(x, p), rel=1e-14)
     np.testing.assert_allclose(nlp.g(w, p)[rows], ref.g(x, p), rtol=1e-13, atol=1e-15)
-    np.testing.assert_array_equal(nlp.g(w, p)[_gap_rows(stagewise)], 0.0)
+    np.testing.assert_array_equal(nlp.g(w, p)[_carry_rows(stagewise)], 0.0)
     np.testing.assert_allclose(nlp.gradient(w, p) @ big_p, ref.gradient(x, p), rtol=1e-12, atol=1e-14)
     jac_w = _dense(nlp.jac_sparsity, nlp.jacobian(w, p))
     np.testing.assert_allclose(jac_w[rows] @ big_p, _dense(ref.jac_sparsity, ref.jacobian(x, p)), rtol=1e-12,

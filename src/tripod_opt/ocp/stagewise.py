@@ -57,6 +57,7 @@ class StageLayout:
     row_index: np.ndarray  # (n_g,) index in the stage-wise rows of each original row
     row_stage: np.ndarray  # (n_g,) stage of each original row
     point_stage: np.ndarray  # (M,) stage of each constraint point
+    closing: np.ndarray  # (n_g,) bool: the row is the gap-closing row of the variable it defines (continuity)
 
     @property
     def n_stages(self) -> int:
@@ -148,30 +149,69 @@ class StagewiseNlp:
             elif points_of[r].size:
                 row_stage[r] = self.point_stage[points_of[r][0]]
         # where each variable is read by points and by point rows
-        uses: list[set[int]] = [set() for _ in range(n_x)]
+        point_uses: list[set[int]] = [set() for _ in range(n_x)]
         for zi, cols in enumerate(z_vars):
             for v in cols:
-                uses[v].add(int(self.point_stage[zi // N_Z]))
+                point_uses[v].add(int(self.point_stage[zi // N_Z]))
+        uses = [set(u) for u in point_uses]
         for r in np.flatnonzero(row_stage >= 0):
             for v in jx[r]:
                 uses[v].add(int(row_stage[r]))
-        for r in np.flatnonzero(row_stage < 0):  # rows of x alone: the earliest stage that still uses them all
+        x_only = np.flatnonzero(row_stage < 0)
+        for r in x_only:  # rows of x alone: the earliest stage that still uses them all
             last = [max(uses[v]) for v in jx[r] if uses[v]]
             row_stage[r] = min(last) if last else 0
         for r in np.flatnonzero(row_stage >= 0):
             for v in jx[r]:
                 uses[v].add(int(row_stage[r]))
-        self.layout = self._layout(uses, row_stage, k_last)
+        defined = self._definitions(g, x, jx, row_stage, x_only, point_uses, k_last)
+        self.layout = self._layout(uses, row_stage, k_last, defined)
         self._build(g, x, lift)
+
+    def _definitions(self, g: ca.SX, x: ca.SX, jx: list[np.ndarray], row_stage: np.ndarray, x_only: np.ndarray,
+                     point_uses: list[set[int]], k_last: int) -> dict[int, int]:
+        """v ↦ r: equality rows of x alone that can be the gap-closing row of v, the collocation continuity
+        q_{k+1} − F(q_k, v_k, a_k, …) = 0: v enters with coefficient exactly 1 and nothing else reads v before
+        the next stage. v is then a state of the next stage only, not also a control of this one."""
+        ocp = self.ocp
+        cand = [int(r) for r in x_only if ocp.lbg[r] == ocp.ubg[r] and row_stage[r] < k_last]
+        if not cand:
+            return {}
+        rows = ca.vertsplit(g)
+        jac = ca.jacobian(ca.vertcat(*[rows[r] for r in cand]), x)
+        unit: dict[int, list[int]] = {}
+        for (i, v), e in zip(zip(*jac.sparsity().get_triplet()), jac.nonzeros()):
+            if e.is_constant() and float(e) == 1.0:
+                unit.setdefault(i, []).append(v)
+        readers: list[list[int]] = [[] for _ in range(len(point_uses))]
+        for r, cols in enumerate(jx):
+            for v in cols:
+                readers[v].append(r)
+        defined: dict[int, int] = {}
+        for i, r in enumerate(cand):
+            stage = row_stage[r]
+            for v in unit.get(i, []):
+                others = [row_stage[o] for o in readers[v] if o != r] + list(point_uses[v])
+                if v not in defined and all(o > stage for o in others):
+                    defined[v] = r
+                    break
+        return defined
 
     # --- the layout ---------------------------------------------------------------------------------
 
-    def _layout(self, uses: list[set[int]], row_stage: np.ndarray, k_last: int) -> StageLayout:
+    def _layout(self, uses: list[set[int]], row_stage: np.ndarray, k_last: int,
+                defined: dict[int, int]) -> StageLayout:
         n_x, n_s = len(uses), k_last + 1
         home_stage = np.array([min(min(u), k_last - 1) if u else 0 for u in uses], dtype=np.int64)
+        is_defined = np.zeros(n_x, dtype=bool)
+        for v, r in defined.items():  # a state from the stage after its gap-closing row
+            home_stage[v], is_defined[v] = row_stage[r] + 1, True
         last_stage = np.array([max(max(u), h) if u else h for u, h in zip(uses, home_stage)], dtype=np.int64)
-        states = [np.flatnonzero((home_stage < s) & (last_stage >= s)) for s in range(n_s)]
-        controls = [np.flatnonzero(home_stage == s) for s in range(n_s)]
+        s_ = np.arange(n_s)[:, None]
+        state = (last_stage >= s_) & ((home_stage < s_) | (is_defined & (home_stage == s_)))
+        control = ~is_defined & (home_stage == s_)
+        states = [np.flatnonzero(row) for row in state]
+        controls = [np.flatnonzero(row) for row in control]
         nx, nu = tuple(int(a.size) for a in states), tuple(int(a.size) for a in controls)
         offsets = _stage_offsets(nx, nu)
         copies = np.full((n_x, n_s), -1, dtype=np.int64)
@@ -179,17 +219,26 @@ class StagewiseNlp:
             copies[states[s], s] = offsets[s] + np.arange(nx[s])
             copies[controls[s], s] = offsets[s] + nx[s] + np.arange(nu[s])
         home = copies[np.arange(n_x), home_stage]
-        ng = tuple(int(np.count_nonzero(row_stage == s)) for s in range(n_s))
+        closing = np.zeros(row_stage.size, dtype=bool)
+        closing[list(defined.values())] = True
+        # the gap-closing row of each state of stage s + 1: its definition, or the carry x_{s+1}[v] − (v in s)
+        self._gap = [[defined[v] if is_defined[v] and home_stage[v] == s + 1 else -1 for v in states[s + 1]]
+                     for s in range(n_s - 1)]
+        ng = tuple(int(np.count_nonzero((row_stage == s) & ~closing)) for s in range(n_s))
         # stage-wise rows: for k < K the gap-closing rows (x_{k+1}), then stage k's path rows; stage K's path rows
         row_index = np.empty(row_stage.size, dtype=np.int64)
         start = 0
         for s in range(n_s):
-            start += nx[s + 1] if s + 1 < n_s else 0
-            mine = np.flatnonzero(row_stage == s)
+            if s + 1 < n_s:
+                for i, r in enumerate(self._gap[s]):
+                    if r >= 0:
+                        row_index[r] = start + i
+                start += nx[s + 1]
+            mine = np.flatnonzero((row_stage == s) & ~closing)
             row_index[mine] = start + np.arange(mine.size)
             start += mine.size
         self._states = states
-        return StageLayout(nx, nu, ng, home, copies, row_index, row_stage, self.point_stage)
+        return StageLayout(nx, nu, ng, home, copies, row_index, row_stage, self.point_stage, closing)
 
     # --- the stage-wise NLP -------------------------------------------------------------------------
 
@@ -200,7 +249,6 @@ class StagewiseNlp:
         self.w = w
         rows = ca.vertsplit(g)
         z_cols = [None] * ocp.grid.size
-        path: list[list] = [[] for _ in range(n_s)]
         for s in range(n_s):
             read = np.where(lay.copies[:, s] >= 0, lay.copies[:, s], lay.home)  # x as stage s reads it
             mine = np.flatnonzero(lay.row_stage == s)
@@ -209,18 +257,24 @@ class StagewiseNlp:
             if not exprs:
                 continue
             out = ca.substitute(exprs, [x], [w[read.tolist()]])
-            path[s] = out[:mine.size]
+            for r, expr in zip(mine, out[:mine.size]):
+                rows[r] = expr
             for p, col in zip(points, out[mine.size:]):
                 z_cols[p] = col
         g_w, lbg, ubg = [], [], []
         for s in range(n_s):
             if s + 1 < n_s:
-                nxt = self._states[s + 1]
-                g_w += [w[int(lay.copies[v, s + 1])] - w[int(lay.copies[v, s])] for v in nxt]
-                lbg.append(np.zeros(nxt.size))
-                ubg.append(np.zeros(nxt.size))
-            mine = np.flatnonzero(lay.row_stage == s)
-            g_w += path[s]
+                for v, r in zip(self._states[s + 1], self._gap[s]):
+                    if r >= 0:
+                        g_w.append(rows[r])
+                        lbg.append(ocp.lbg[r:r + 1])
+                        ubg.append(ocp.ubg[r:r + 1])
+                    else:
+                        g_w.append(w[int(lay.copies[v, s + 1])] - w[int(lay.copies[v, s])])
+                        lbg.append(np.zeros(1))
+                        ubg.append(np.zeros(1))
+            mine = np.flatnonzero((lay.row_stage == s) & ~lay.closing)
+            g_w += [rows[r] for r in mine]
             lbg.append(ocp.lbg[mine])
             ubg.append(ocp.ubg[mine])
         self.g = ca.vertcat(*g_w)
@@ -263,12 +317,13 @@ class StagewiseNlp:
         """fatrop's nlpsol on this NLP, with the callbacks it must outlive."""
         lay = self.layout
         n_p = self.ocp.p0.size
-        jac = NlpCallback("jac_g", self.nlp, n_p)
+        nlp = _Remembered(self.nlp)
+        jac = NlpCallback("jac_g", nlp, n_p)
         xs, ps = ca.MX.sym("x", self.nlp.n_x), ca.MX.sym("p", n_p)
-        derivatives = {"nlp_grad_f": _Gradient(self.nlp, n_p),
+        derivatives = {"nlp_grad_f": _Gradient(nlp, n_p),
                        "nlp_jac_g": ca.Function("nlp_jac_g", [xs, ps], jac(xs, ps), ["x", "p"], ["g", "jac_g_x"]),
-                       "nlp_hess_l": _LagrangianHessian(self.nlp, n_p), "nlp_grad": _Values(self.nlp, n_p)}
-        functions = {"fg": _Oracle(self.nlp, n_p, derivatives), "jac_g_callback": jac, **derivatives}
+                       "nlp_hess_l": _LagrangianHessian(nlp, n_p), "nlp_grad": _Values(nlp, n_p)}
+        functions = {"fg": _Oracle(nlp, n_p, derivatives), "jac_g_callback": jac, **derivatives}
         solver_options = {
             "structure_detection": "manual", "N": lay.n_stages - 1, "nx": list(lay.nx), "nu": list(lay.nu),
             "ng": list(lay.ng), "fatrop": options, "error_on_fail": False, "print_time": False,
@@ -287,7 +342,41 @@ class StagewiseNlp:
                 "lam_x": np.array(sol["lam_x"]).ravel()[self.layout.home], "lam_g": lam_w[self.layout.row_index]}
 
 
-def _lagrangian_gradient(nlp: LiftedNlp, x, p, lam_f: float, lam_g, jac_rows, jac_cols) -> np.ndarray:
+class _Remembered:
+    """A LiftedNlp whose last Jacobian and gradient are kept: fatrop asks for ∂g/∂x, ∇f and then the Hessian
+    (which needs both, for the Lagrangian's gradient) at the same point."""
+
+    def __init__(self, nlp: LiftedNlp):
+        self.nlp = nlp
+        self.n_x, self.n_g = nlp.n_x, nlp.n_g
+        self.jac_sparsity, self.hess_sparsity = nlp.jac_sparsity, nlp.hess_sparsity
+        self._kept: dict[str, tuple[object, np.ndarray]] = {}
+
+    def _kept_or(self, name: str, x, p, compute) -> np.ndarray:
+        state = self.nlp.state(x, p)  # the same object while x and p do not change
+        kept = self._kept.get(name)
+        if kept is None or kept[0] is not state:
+            kept = (state, np.array(compute(x, p)))
+            self._kept[name] = kept
+        return kept[1]
+
+    def f(self, x, p) -> float:
+        return self.nlp.f(x, p)
+
+    def g(self, x, p) -> np.ndarray:
+        return self.nlp.g(x, p)
+
+    def gradient(self, x, p) -> np.ndarray:
+        return self._kept_or("gradient", x, p, self.nlp.gradient)
+
+    def jacobian(self, x, p) -> np.ndarray:
+        return self._kept_or("jacobian", x, p, self.nlp.jacobian)
+
+    def hessian(self, x, p, lam_f: float, lam_g) -> np.ndarray:
+        return self.nlp.hessian(x, p, lam_f, lam_g)
+
+
+def _lagrangian_gradient(nlp: _Remembered, x, p, lam_f: float, lam_g, jac_rows, jac_cols) -> np.ndarray:
     jac = nlp.jacobian(x, p)
     return lam_f * nlp.gradient(x, p) + np.bincount(jac_cols, weights=jac * lam_g[jac_rows], minlength=nlp.n_x)
 
@@ -309,7 +398,7 @@ class _Oracle(NlpCallback):
     """The NLP (x, p) → (f, g) for nlpsol, handing fatrop our derivative functions when it asks for them by name
     (nlpsol would otherwise differentiate the callback, which has no derivatives)."""
 
-    def __init__(self, nlp: LiftedNlp, n_p: int, derivatives: dict[str, ca.Function]):
+    def __init__(self, nlp: _Remembered, n_p: int, derivatives: dict[str, ca.Function]):
         self.derivatives = derivatives
         NlpCallback.__init__(self, "fg", nlp, n_p)
 
@@ -322,7 +411,7 @@ class _Oracle(NlpCallback):
 class _Gradient(ca.Callback):
     """fatrop's `nlp_grad_f`: (x, p) → ∇f (one output, IPOPT's has f beside it)."""
 
-    def __init__(self, nlp: LiftedNlp, n_p: int):
+    def __init__(self, nlp: _Remembered, n_p: int):
         ca.Callback.__init__(self)
         self.nlp, self.n_p = nlp, n_p
         self.construct("nlp_grad_f", {})
@@ -359,7 +448,7 @@ class _Gradient(ca.Callback):
 class _LagrangianHessian(ca.Callback):
     """fatrop's `nlp_hess_l`: (x, p, σ, λ) → (∇ₓ(σ f + λᵀ g), ∇²ₓ(σ f + λᵀ g)) with the full symmetric Hessian."""
 
-    def __init__(self, nlp: LiftedNlp, n_p: int):
+    def __init__(self, nlp: _Remembered, n_p: int):
         ca.Callback.__init__(self)
         self.nlp, self.n_p = nlp, n_p
         self.full, self.source = _symmetric(nlp.hess_sparsity)
@@ -453,7 +542,7 @@ class _Values(ca.Callback):
     """nlpsol's `nlp_grad` (its f and g at the solution): (x, p, σ, λ) → (f, g, ∇ₓ(σ f + λᵀ g), NaN for the
     gradient in p, which nothing here asks for: calc_lam_p is off)."""
 
-    def __init__(self, nlp: LiftedNlp, n_p: int):
+    def __init__(self, nlp: _Remembered, n_p: int):
         ca.Callback.__init__(self)
         self.nlp, self.n_p = nlp, n_p
         jr, jc = (np.asarray(a, dtype=np.int64) for a in nlp.jac_sparsity.get_triplet())
