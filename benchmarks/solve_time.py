@@ -284,7 +284,7 @@ def breakdown(lifted: Built) -> None:
     res = timed(ocp.solve)
     stats = solver.stats()
     bridge = ocp.bridge.stats
-    total = float(stats["t_wall_total"])
+    total = float(stats.get("t_wall_total", res.result.solve_time_s))  # IPOPT records it only when it prints
     print(f"\n6. Where a lifted solve's {total:.3f} s go ({res.result.iterations} iterations)")
     print(f"{'':<34}{'calls':>6}{'wall s':>8}{'ms/call':>9}{'share':>7}")
     callbacks = 0.0

@@ -41,8 +41,10 @@ import numpy as np
 
 from tripod_opt.ocp.lifted import N_T, N_U, N_Z, Lift, LiftedNlp, NlpCallback
 
-# mu_init: fatrop's default barrier start (1e-1) takes longer on this NLP from the baseline; tolerance: IPOPT's
-FATROP_DEFAULTS = {"mu_init": 1e-2, "tolerance": 1e-8, "max_iter": 1000, "print_level": 0}
+# mu_init: the barrier parameter's start decides which local optimum fatrop reaches from the baseline. With 1e-3
+# it reaches IPOPT's at N = 3, 10 and 20 (fatrop's default 1e-1, and 1e-2 at N = 20, land in others);
+# tolerance: IPOPT's tol
+FATROP_DEFAULTS = {"mu_init": 1e-3, "tolerance": 1e-8, "max_iter": 1000, "print_level": 0}
 
 
 @dataclass(frozen=True)
