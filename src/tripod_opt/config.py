@@ -126,7 +126,8 @@ class OcpConfig:
     limit_buffer_rad: float = 1e-3  # joint position limits tightened by this at the points, for the same reason
     hessian: str = "exact"  # "exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)
     route: str = "lifted"  # "lifted": derivatives assembled point by point (ocp/lifted.py); "reference": CasADi
-    # differentiates the whole MX graph through the bridge's callbacks (the original route, slow, for comparison)
+    # differentiates the whole MX graph through the bridge's callbacks (the original route, slow, for comparison);
+    # "fatrop": the lifted NLP re-ordered stage by stage, solved by fatrop (ocp/stagewise.py)
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     weights: WeightsConfig = field(default_factory=WeightsConfig)
