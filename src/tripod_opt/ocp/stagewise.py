@@ -516,8 +516,8 @@ def build_stagewise(ocp) -> float:
 
 
 def solve_stagewise(ocp, warm=None):
-    """`GaitOcp.solve` on the fatrop route: from the problem's warm start or from `warm`'s primal values (fatrop
-    takes no dual start here), with no iteration hook."""
+    """`GaitOcp.solve` on the fatrop route: from the problem's warm start or from `warm`'s primal values (the
+    plugin ignores dual starts; docs/optimisation.md has what that costs), with no iteration hook."""
     from tripod_opt.ocp.problem import OcpResult
 
     build_stagewise(ocp)
