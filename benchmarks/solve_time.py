@@ -45,6 +45,7 @@ from tripod_opt.config import Config, ConfigError, load_config, replace_section,
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
+from tripod_opt.ocp.stagewise import stagewise_solver
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENT = ROOT / "experiments" / "optimal_gait.toml"
@@ -200,7 +201,7 @@ def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float,
     print(line("fatrop (stage-wise)", built.total_s, wall, cpu, res))
     print(line("IPOPT (lifted, section 1)", 0.0, ipopt_wall, math.nan, ipopt))
     agree = rel(tau_sq(res), tau_sq(ipopt))
-    stagewise, solver, _ = built.ocp._solvers["fatrop"]
+    stagewise, solver, _ = stagewise_solver(built.ocp)
     lay = stagewise.layout
     own = solver.stats().get("fatrop", {})
     callbacks = sum(float(own.get(k, 0.0)) for k in ("eval_hess_time", "eval_jac_time", "eval_cv_time",

@@ -25,7 +25,7 @@ from tripod_opt.config import ConfigError, parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.channels import ChannelId
 from tripod_opt.ocp.problem import GaitOcp
-from tripod_opt.ocp.stagewise import StagewiseNlp
+from tripod_opt.ocp.stagewise import StagewiseNlp, fatrop_options, stagewise_solver
 
 WEIGHTS = {"tau_sq": 1.0, "peak_tau": 0.3, "energy": 0.5, "acc_reg": 1e-6}
 
@@ -161,3 +161,15 @@ def test_config_refuses_fatrop_without_the_exact_hessian():
     with pytest.raises(ConfigError, match="ocp.route"):
         parse_config({"ocp": {"route": "riccati"}})
     assert parse_config({"ocp": {"route": "fatrop"}}).ocp.route == "fatrop"
+
+
+def test_copies_of_the_problem_share_the_stagewise_nlp_and_key_solvers_by_options(every_term):
+    """`with_config` may change fatrop's options (max_iter, tol): another solver on the same stage-wise NLP."""
+    ocp, _ = every_term
+    nlp, solver, _ = stagewise_solver(ocp)
+    looser = ocp.with_config(dataclasses.replace(ocp.cfg, ocp=dataclasses.replace(
+        ocp.cfg.ocp, ipopt={**ocp.cfg.ocp.ipopt, "tol": 1e-6})))
+    same_nlp, other, _ = stagewise_solver(looser)
+    assert same_nlp is nlp and other is not solver
+    assert stagewise_solver(ocp)[1] is solver and ocp.build_solver() == 0.0
+    assert fatrop_options(looser.cfg.ocp.ipopt)["tolerance"] == 1e-6

@@ -503,15 +503,25 @@ def fatrop_options(ipopt: dict) -> dict:
     return options
 
 
+def stagewise_solver(ocp) -> tuple:
+    """The stage-wise NLP of `ocp` (built once) and fatrop's solver for its options, kept beside its IPOPT
+    solvers (shared by its `with_config` copies, which may change the options)."""
+    if "stagewise" not in ocp._solvers:
+        ocp._solvers["stagewise"] = StagewiseNlp(ocp)
+    stagewise = ocp._solvers["stagewise"]
+    options = fatrop_options(ocp.cfg.ocp.ipopt)
+    key = ("fatrop", repr(sorted(options.items())))
+    if key not in ocp._solvers:
+        ocp._solvers[key] = stagewise.solver(options)
+    return stagewise, *ocp._solvers[key]
+
+
 def build_stagewise(ocp) -> float:
-    """The stage-wise NLP and fatrop's solver of `ocp`, built once and kept beside its IPOPT solvers (shared by
-    its `with_config` copies); returns the seconds it took (0 when already built)."""
-    if "fatrop" in ocp._solvers:
+    """Build what `solve_stagewise` will use; returns the seconds it took (0 when it was already built)."""
+    if ("fatrop", repr(sorted(fatrop_options(ocp.cfg.ocp.ipopt).items()))) in ocp._solvers:
         return 0.0
     start = time.perf_counter()
-    stagewise = StagewiseNlp(ocp)
-    solver, functions = stagewise.solver(fatrop_options(ocp.cfg.ocp.ipopt))
-    ocp._solvers["fatrop"] = (stagewise, solver, functions)
+    stagewise_solver(ocp)
     return time.perf_counter() - start
 
 
@@ -520,8 +530,7 @@ def solve_stagewise(ocp, warm=None):
     plugin ignores dual starts; docs/optimisation.md has what that costs), with no iteration hook."""
     from tripod_opt.ocp.problem import OcpResult
 
-    build_stagewise(ocp)
-    stagewise, solver, _ = ocp._solvers["fatrop"]
+    stagewise, solver, _ = stagewise_solver(ocp)
     x0 = ocp.x0
     if warm is not None:
         if warm.x.size != ocp.x.numel():
