@@ -173,3 +173,20 @@ def test_copies_of_the_problem_share_the_stagewise_nlp_and_key_solvers_by_option
     assert same_nlp is nlp and other is not solver
     assert stagewise_solver(ocp)[1] is solver and ocp.build_solver() == 0.0
     assert fatrop_options(looser.cfg.ocp.ipopt)["tolerance"] == 1e-6
+
+
+def test_elastic_diagnosis_runs_on_the_fatrop_route():
+    """The diagnosis' slack variables and penalty are carried like any other variable: an out-of-reach foothold
+    (leg 3's annulus shrunk by 30 mm) fails on fatrop and the elastic re-solve names reach where leg 3 stands."""
+    from tripod_opt.checks.diagnose import diagnose
+    from tripod_opt.experiment import prepare
+
+    cfg = parse_config({"reach": {"epsilon_m": 0.03},
+                        "ocp": {"route": "fatrop", "nodes_per_phase": 3, "constraints": {"zmp": False},
+                                "ipopt": {"print_level": 0, "max_iter": 200}}})
+    prep = prepare(cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    assert not ocp.solve().success
+    diagnosis = diagnose(ocp, progress=lambda _m: None)
+    assert {s.family for s in diagnosis.shortfalls} == {"reach"}
+    assert sorted(s.phase for s in diagnosis.shortfalls) == [0, 1, 2]
