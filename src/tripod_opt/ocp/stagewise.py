@@ -123,21 +123,20 @@ class StagewiseNlp:
         self.point_stage = point_stages(ocp)
         uv, tv = ca.vec(lift.u), ca.vec(lift.tau)
         # rows reading points of different stages: their pass-through reads of U become z = B x + b
-        points_of = [np.unique(np.concatenate([cu // N_U, ct // N_T])) for cu, ct in
-                     zip(_rows_of(ca.jacobian_sparsity(g, uv)), _rows_of(ca.jacobian_sparsity(g, tv)))]
-        spread = [r for r in range(n_g) if np.unique(self.point_stage[points_of[r]]).size > 1]
-        spread_set = set(spread)
+        lo, hi, first_point = self._point_stages_of_rows(g, uv, tv, n_g)
+        spread = np.flatnonzero(lo != hi)
         rows = ca.vertsplit(g)
-        if spread:
+        if spread.size:
             pairs = _pass_through(lift)
             old, new = [], []
             for start, count, fn, _ in lift.phases:
-                for point in range(start, start + count):
-                    for i, j in pairs[fn.name()]:
-                        old.append(lift.u[i, point])
-                        new.append(lift.zexpr[j, point])
-            replaced = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in spread]), ca.vertcat(*old),
-                                                  ca.vertcat(*new)))
+                points = np.arange(start, start + count)
+                u_i, z_j = (np.array(a, dtype=np.int64) for a in zip(*pairs[fn.name()]))
+                old.append((points[:, None] * N_U + u_i[None, :]).ravel())  # vec(U) and vec(z) are point-major
+                new.append((points[:, None] * N_Z + z_j[None, :]).ravel())
+            replaced = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in spread]),
+                                                  uv[np.concatenate(old).tolist()],
+                                                  ca.vec(lift.zexpr)[np.concatenate(new).tolist()]))
             for r, expr in zip(spread, replaced):
                 if ca.depends_on(expr, ca.vertcat(uv, tv)):
                     raise ValueError(f"stagewise: row {r} reads points of several stages beyond their pass-through "
@@ -146,12 +145,8 @@ class StagewiseNlp:
         g = ca.vertcat(*rows)
         jx = _rows_of(ca.jacobian_sparsity(g, x))
         z_vars = _rows_of(ca.jacobian_sparsity(ca.vec(lift.zexpr), x))  # z is point-major: row = point·21 + i
-        row_stage = np.full(n_g, -1, dtype=np.int64)
-        for r in range(n_g):
-            if r in spread_set:
-                row_stage[r] = k_last
-            elif points_of[r].size:
-                row_stage[r] = self.point_stage[points_of[r][0]]
+        row_stage = np.where(first_point >= 0, lo, -1)
+        row_stage[spread] = k_last
         # where each variable is read by points and by point rows
         point_uses: list[set[int]] = [set() for _ in range(n_x)]
         for zi, cols in enumerate(z_vars):
@@ -171,6 +166,23 @@ class StagewiseNlp:
         defined = self._definitions(g, x, jx, row_stage, x_only, point_uses, k_last)
         self.layout = self._layout(uses, row_stage, k_last, defined)
         self._build(g, x, lift)
+
+    def _point_stages_of_rows(self, g: ca.SX, uv: ca.SX, tv: ca.SX, n_g: int) -> tuple[np.ndarray, ...]:
+        """Per row, the lowest and highest stage of the points it reads (U or T), and one such point (−1: none)."""
+        rows, points = [], []
+        for sym, width in ((uv, N_U), (tv, N_T)):
+            r, c = ca.jacobian_sparsity(g, sym).get_triplet()
+            rows.append(np.asarray(r, dtype=np.int64))
+            points.append(np.asarray(c, dtype=np.int64) // width)
+        rows, points = np.concatenate(rows), np.concatenate(points)
+        stage = self.point_stage[points]
+        lo, hi = np.full(n_g, np.iinfo(np.int64).max), np.full(n_g, -1)
+        np.minimum.at(lo, rows, stage)
+        np.maximum.at(hi, rows, stage)
+        first_point = np.full(n_g, -1)
+        first_point[rows] = points
+        lo[hi < 0] = -1
+        return lo, hi, first_point
 
     def _definitions(self, g: ca.SX, x: ca.SX, jx: list[np.ndarray], row_stage: np.ndarray, x_only: np.ndarray,
                      point_uses: list[set[int]], k_last: int) -> dict[int, int]:
@@ -268,15 +280,13 @@ class StagewiseNlp:
         g_w, lbg, ubg = [], [], []
         for s in range(n_s):
             if s + 1 < n_s:
-                for v, r in zip(self._states[s + 1], self._gap[s]):
-                    if r >= 0:
-                        g_w.append(rows[r])
-                        lbg.append(ocp.lbg[r:r + 1])
-                        ubg.append(ocp.ubg[r:r + 1])
-                    else:
-                        g_w.append(w[int(lay.copies[v, s + 1])] - w[int(lay.copies[v, s])])
-                        lbg.append(np.zeros(1))
-                        ubg.append(np.zeros(1))
+                nxt, gap = self._states[s + 1], np.asarray(self._gap[s], dtype=np.int64)
+                carried = nxt[gap < 0]
+                carry = iter(ca.vertsplit(w[lay.copies[carried, s + 1].tolist()] - w[lay.copies[carried, s].tolist()])
+                             if carried.size else [])
+                g_w += [rows[r] if r >= 0 else next(carry) for r in gap]
+                lbg.append(np.where(gap >= 0, ocp.lbg[gap], 0.0))
+                ubg.append(np.where(gap >= 0, ocp.ubg[gap], 0.0))
             mine = np.flatnonzero((lay.row_stage == s) & ~lay.closing)
             g_w += [rows[r] for r in mine]
             lbg.append(ocp.lbg[mine])
