@@ -22,6 +22,9 @@ periodic rows tie the last stage to the first, so its NLP has no such structure 
   bounds and initial guess there) and, when a later stage uses it too, as a state carried unchanged up to its
   last use by the gap-closing rows x_{s+1}[v] − (copy of v in stage s) = 0: the start state of the periodic
   rows and the epigraph variable of the peak |τ| term are such carried constants;
+- a collocation continuity row q_{k+1} − F(q_k, v_k, a_k, …) = 0 (coefficient exactly 1 on q_{k+1}, which
+  nothing reads before stage k + 1) is itself the gap-closing row of q_{k+1}: q_{k+1} is then a state of stage
+  k + 1 only, not also a control of stage k;
 - each row of stage s is the original row with every variable read from its copy in stage s.
 
 At a point where the copies agree (every feasible point) the rows and the objective are the original ones, so
@@ -56,7 +59,7 @@ class StageLayout:
     nx: tuple[int, ...]  # states per stage
     nu: tuple[int, ...]  # controls per stage
     ng: tuple[int, ...]  # path rows per stage
-    home: np.ndarray  # (n_x,) index in w of each original variable's home copy (a control)
+    home: np.ndarray  # (n_x,) index in w of each original variable's home copy (bounds, initial guess)
     copies: np.ndarray  # (n_x, K + 1) index in w of the copy of v in stage s, −1 where there is none
     row_index: np.ndarray  # (n_g,) index in the stage-wise rows of each original row
     row_stage: np.ndarray  # (n_g,) stage of each original row
@@ -118,36 +121,53 @@ class StagewiseNlp:
             raise ValueError("stagewise: the NLP must be built on the lifted route (SX rows of x, U, T, p)")
         self.ocp = ocp
         lift, x, g = ocp.lift, ocp.x, ocp.g
-        n_x, n_g = int(x.numel()), int(g.numel())
+        n_g = int(g.numel())
         k_last = ocp.transcription.trunk_grid(ocp.gait).node_times.size - 1  # the final stage K
         self.point_stage = point_stages(ocp)
         uv, tv = ca.vec(lift.u), ca.vec(lift.tau)
-        # rows reading points of different stages: their pass-through reads of U become z = B x + b
+        # rows reading points of different stages (the periodic rows) go to the final stage
         lo, hi, first_point = self._point_stages_of_rows(g, uv, tv, n_g)
         spread = np.flatnonzero(lo != hi)
-        rows = ca.vertsplit(g)
-        if spread.size:
-            pairs = _pass_through(lift)
-            old, new = [], []
-            for start, count, fn, _ in lift.phases:
-                points = np.arange(start, start + count)
-                u_i, z_j = (np.array(a, dtype=np.int64) for a in zip(*pairs[fn.name()]))
-                old.append((points[:, None] * N_U + u_i[None, :]).ravel())  # vec(U) and vec(z) are point-major
-                new.append((points[:, None] * N_Z + z_j[None, :]).ravel())
-            replaced = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in spread]),
-                                                  uv[np.concatenate(old).tolist()],
-                                                  ca.vec(lift.zexpr)[np.concatenate(new).tolist()]))
-            for r, expr in zip(spread, replaced):
-                if ca.depends_on(expr, ca.vertcat(uv, tv)):
-                    raise ValueError(f"stagewise: row {r} reads points of several stages beyond their pass-through "
-                                     "entries; it has no stage")
-                rows[r] = expr
-        g = ca.vertcat(*rows)
+        g = self._pass_through_reads(g, lift, spread)
         jx = _rows_of(ca.jacobian_sparsity(g, x))
-        z_vars = _rows_of(ca.jacobian_sparsity(ca.vec(lift.zexpr), x))  # z is point-major: row = point·21 + i
         row_stage = np.where(first_point >= 0, lo, -1)
         row_stage[spread] = k_last
-        # where each variable is read by points and by point rows
+        x_only = np.flatnonzero(row_stage < 0)
+        point_uses, uses = self._uses(lift, x, jx, row_stage)
+        defined = self._definitions(g, x, jx, row_stage, x_only, point_uses, k_last)
+        self.layout = self._layout(uses, row_stage, k_last, defined)
+        self._build(g, x, lift)
+
+    @staticmethod
+    def _pass_through_reads(g: ca.SX, lift: Lift, spread: np.ndarray) -> ca.SX:
+        """g with the rows `spread` reading z = B x + b where they read a pass-through entry of U (u_i = z_j), so
+        that they read x, not the points of several stages."""
+        if not spread.size:
+            return g
+        rows = ca.vertsplit(g)
+        pairs = _pass_through(lift)
+        old, new = [], []
+        for start, count, fn, _ in lift.phases:
+            points = np.arange(start, start + count)
+            u_i, z_j = (np.array(a, dtype=np.int64) for a in zip(*pairs[fn.name()]))
+            old.append((points[:, None] * N_U + u_i[None, :]).ravel())  # vec(U) and vec(z) are point-major
+            new.append((points[:, None] * N_Z + z_j[None, :]).ravel())
+        uv, tv = ca.vec(lift.u), ca.vec(lift.tau)
+        replaced = ca.vertsplit(ca.substitute(ca.vertcat(*[rows[r] for r in spread]), uv[np.concatenate(old).tolist()],
+                                              ca.vec(lift.zexpr)[np.concatenate(new).tolist()]))
+        for r, expr in zip(spread, replaced):
+            if ca.depends_on(expr, ca.vertcat(uv, tv)):
+                raise ValueError(f"stagewise: row {r} reads points of several stages beyond their pass-through "
+                                 "entries; it has no stage")
+            rows[r] = expr
+        return ca.vertcat(*rows)
+
+    def _uses(self, lift: Lift, x: ca.SX, jx: list[np.ndarray],
+              row_stage: np.ndarray) -> tuple[list[set[int]], list[set[int]]]:
+        """Per variable, the stages of the points that read it, and of every row and point that reads it; the rows
+        of x alone (row_stage −1) are placed here, in the earliest stage that still uses all of their variables."""
+        n_x = int(x.numel())
+        z_vars = _rows_of(ca.jacobian_sparsity(ca.vec(lift.zexpr), x))  # z is point-major: row = point·21 + i
         point_uses: list[set[int]] = [set() for _ in range(n_x)]
         for zi, cols in enumerate(z_vars):
             for v in cols:
@@ -157,15 +177,13 @@ class StagewiseNlp:
             for v in jx[r]:
                 uses[v].add(int(row_stage[r]))
         x_only = np.flatnonzero(row_stage < 0)
-        for r in x_only:  # rows of x alone: the earliest stage that still uses them all
+        for r in x_only:  # from the uses of points and point rows only: the order of these rows does not matter
             last = [max(uses[v]) for v in jx[r] if uses[v]]
             row_stage[r] = min(last) if last else 0
-        for r in np.flatnonzero(row_stage >= 0):
+        for r in x_only:
             for v in jx[r]:
                 uses[v].add(int(row_stage[r]))
-        defined = self._definitions(g, x, jx, row_stage, x_only, point_uses, k_last)
-        self.layout = self._layout(uses, row_stage, k_last, defined)
-        self._build(g, x, lift)
+        return point_uses, uses
 
     def _point_stages_of_rows(self, g: ca.SX, uv: ca.SX, tv: ca.SX, n_g: int) -> tuple[np.ndarray, ...]:
         """Per row, the lowest and highest stage of the points it reads (U or T), and one such point (−1: none)."""
