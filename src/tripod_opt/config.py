@@ -235,7 +235,8 @@ class OcpConfig:
     """"exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)."""
     route: str = "lifted"
     """"lifted": derivatives assembled point by point (ocp/lifted.py); "reference": CasADi differentiates the
-    whole MX graph through the bridge's callbacks (the original route, slow, for comparison)."""
+    whole MX graph through the bridge's callbacks (the original route, slow, for comparison); "fatrop": the lifted
+    NLP re-ordered stage by stage, solved by fatrop (ocp/stagewise.py; exact Hessian only)."""
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     """The `[ocp.trunk]` table."""
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
@@ -390,7 +391,7 @@ CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
     ExperimentConfig: {"gaits": ("baseline", "optimal")},
     BaselineConfig: {"schedule": ("paper", "experiment")},
     OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline",),
-                "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference")},
+                "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference", "fatrop")},
     TrunkConfig: {"mode": ("paper", "free")},
     GripConfig: {"pad_shape": PAD_SHAPES},
 }
@@ -404,7 +405,8 @@ RULES: dict[type, dict[str, str]] = {
     PhaseConfig: {"swing_leg": "0, 1, 2, 3",
                   "duration_s": "> 0 for a swing (and >= 4 output.dt_s), >= 0 for a transfer"},
     OcpConfig: {"nodes_per_phase": f"× points_per_interval × phases <= {MAX_CONSTRAINT_POINTS}",
-                "points_per_interval": "even", "ipopt": "what IPOPT accepts"},
+                "points_per_interval": "even", "ipopt": "what IPOPT accepts",
+                "hessian": "exact with route fatrop"},
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
@@ -558,6 +560,8 @@ def validate(cfg: Config) -> None:
     _require(points <= MAX_CONSTRAINT_POINTS, "ocp.nodes_per_phase",
              f"{o.nodes_per_phase} nodes × {o.points_per_interval} points per interval × {phases} phases = {points}"
              f" constraint points, more than {MAX_CONSTRAINT_POINTS} ({_GRID_MEMORY})")
+    _require(o.route != "fatrop" or o.hessian == "exact", "ocp.hessian",
+             f"the fatrop route needs the exact Hessian, got {o.hessian!r}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):
         bounds = getattr(o.trunk, key)
         _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}",
