@@ -207,10 +207,11 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     else:
         ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log)
     build_s = ocp.build_solver(warm=warm is not None, hooked=True)
-    log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; IPOPT's solver "
+    solver = "fatrop" if cfg.ocp.route == "fatrop" else "IPOPT"
+    log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; {solver}'s solver "
         f"{'built' if build_s else 'reused'} ({build_s:.2f} s); solving (initial guess: {ocp.guess.source})")
     result, starts = best_of_k(ocp, ocp.solve(warm=warm, progress=iteration_lines(log)), cfg, log)
-    log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
+    log(f"{solver}: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
              "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
