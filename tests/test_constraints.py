@@ -258,7 +258,7 @@ def test_reach_satisfied_and_violated_by_a_straight_knee(paper, xc):
     x = xc.copy()
     x[channel_indices(paper, ChannelId(0))[1, grid.col_q(1)]] = 0.0
     leg = ROBOT.legs[0]
-    outer, eps = leg.thigh_m + leg.shank_m, paper.cfg.reach.epsilon_m
+    outer, eps = leg.thigh_m + leg.shank_m, paper.cfg.reach.epsilon_m + paper.cfg.ocp.reach_buffer_m  # the rows' own
     assert paper.violations(x)["reach"] == pytest.approx(outer**2 - (outer - eps) ** 2, rel=1e-9)
     block, values = _block(paper, x, "reach", "leg 1")
     worst = int(np.argmax(excess(block, values)))

@@ -22,8 +22,9 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
   more than 1e-6 in SI units on the fine or the output grid, the points
   between the optimiser's constraint points. The results are written, the
   broken limits flagged in summary.json (`limits`), report.md and on stderr;
-  the grid is not refined automatically: a finer `ocp.nodes_per_phase` or a
-  larger point buffer is the user's choice.
+  a broken ZMP margin is first re-solved away (`tighten_zmp`, at most
+  `ocp.zmp_resolves` times); for the other limits a finer `ocp.nodes_per_phase`
+  or a larger point buffer is the user's choice.
 - 130 (`EXIT_INTERRUPTED`): Ctrl-C. IPOPT stops at once, nothing is written
   and the previous results folder is left as it was.
 """
@@ -43,8 +44,15 @@ from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.checks.diagnose import Diagnosis, diagnose
 from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
-from tripod_opt.checks.verify import LIMIT_TOL, limits_summary, limits_text, verification_summary, verify_limits
-from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig
+from tripod_opt.checks.verify import (
+    LIMIT_TOL,
+    Verification,
+    limits_summary,
+    limits_text,
+    verification_summary,
+    verify_limits,
+)
+from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig, replace_section
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
@@ -188,6 +196,40 @@ def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
             "objective": result.objective, "row_violation": row_violation, "text": text}
 
 
+def _zmp_shortfall_m(verification: Verification) -> float:
+    """How far the smallest ZMP margin of either grid falls below the configured one [m]; 0 when it holds."""
+    return max((c.excess for c in verification.broken if c.limit == "zmp_margin"), default=0.0)
+
+
+def tighten_zmp(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
+                log: Log) -> tuple[OcpResult, Verification, list[dict]]:
+    """Re-solve while the ZMP margin breaks between the constraint points (`ocp.zmp_resolves` times at most).
+
+    The point rows see the configured margin plus `ocp.zmp_buffer_m`; a motion that swings fast between the
+    points (a coarse grid, the peak-τ objective) can still dip below it there. Each round moves the rows in by
+    twice the shortfall found (the margin is an NLP parameter: the same solver, warm-started from the last
+    optimum) and checks the configured margin again on both grids. A round that does not solve ends the loop
+    with the last optimum, whose broken margin is then reported (exit 4).
+    """
+    rounds: list[dict] = []
+    extra = 0.0
+    while len(rounds) < cfg.ocp.zmp_resolves and (shortfall := _zmp_shortfall_m(verification)) > 0:
+        extra += 2.0 * shortfall
+        log(f"ZMP margin short by {shortfall * 1e3:.3f} mm between the points: re-solving with the point rows "
+            f"{extra * 1e3:.3f} mm further in (round {len(rounds) + 1} of at most {cfg.ocp.zmp_resolves})")
+        raised = ocp.with_config(replace_section(cfg, "stability", zmp_margin_m=cfg.stability.zmp_margin_m + extra))
+        raised.build_solver(warm=True, hooked=True)
+        again = raised.solve(warm=result, progress=iteration_lines(log))
+        rounds.append({"extra_margin_m": extra, "shortfall_m": shortfall, "status": again.status,
+                       "iterations": again.iterations, "solve_time_s": again.solve_time_s})
+        if not again.success:
+            log.error(f"the ZMP re-solve {len(rounds)} ended with {again.status}; keeping the previous optimum")
+            break
+        result = again
+        verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)  # the configured margin
+    return result, verification, rounds
+
+
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
                 start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
     """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
@@ -234,6 +276,14 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
+    result, verification, resolves = tighten_zmp(ocp, cfg, result, verification, log)
+    if resolves:
+        entry["zmp_resolves"] = resolves
+        entry["cost_terms"] = result.cost_terms
+        entry["constraint_point_violation"] = result.worst_violation
+        traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
+        analysis = analyse_gait(prep.robot, "optimal", traj)
+        entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
     entry["verification"] = verification_summary(verification.checks)
     entry["limits"] = limits_summary(verification)
     if verification.broken:

@@ -328,13 +328,17 @@ class Zmp(ConstraintFamily):
 class Reach(ConstraintFamily):
     robot: Robot
     epsilon_m: float
+    buffer_m: float = 0.0  # the annulus shrunk further at the points, so that it holds between them
 
     name: ClassVar[str] = "reach"
     unit: ClassVar[str] = "m²"
 
     @classmethod
     def from_config(cls, cfg: Config, robot: Robot, gait: Gait) -> Reach:
-        return cls(robot, cfg.reach.epsilon_m)
+        return cls(robot, cfg.reach.epsilon_m, cfg.ocp.reach_buffer_m)
+
+    def exact(self) -> Reach:
+        return dataclasses.replace(self, buffer_m=0.0)
 
     def blocks(self, pts: Points) -> list[ConstraintBlock]:
         blocks = []
@@ -344,7 +348,7 @@ class Reach(ConstraintFamily):
             j = joint_rows(i + 1).start
             dx, dy = hip_to_foot_core(leg, pose, fk_core(leg, pose, pts.q[j, cols], pts.q[j + 1, cols]))
             inner, outer = reach_bounds_m(leg)
-            eps = self.epsilon_m
+            eps = self.epsilon_m + self.buffer_m
             blocks.append(make_block(self.name, f"leg {i + 1} hip-to-foot distance²", pts, cols, dx * dx + dy * dy,
                                      (inner + eps) ** 2, (outer - eps) ** 2, outer**2))
         return blocks

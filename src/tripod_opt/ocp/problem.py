@@ -580,7 +580,7 @@ class GaitOcp:
         weights = cfg.ocp.weights
         flags = dataclasses.replace(weights, **{f.name: float(getattr(weights, f.name) > 0)
                                                 for f in dataclasses.fields(weights)})
-        ocp = dataclasses.replace(cfg.ocp, weights=flags, ipopt={})
+        ocp = dataclasses.replace(cfg.ocp, weights=flags, ipopt={}, zmp_resolves=0)
         neutral = dataclasses.replace(cfg, ocp=ocp, stability=dataclasses.replace(cfg.stability, zmp_margin_m=0.0),
                                       experiment=type(cfg.experiment)(), output=type(cfg.output)(), source="")
         return repr(neutral)
