@@ -477,49 +477,72 @@ class _Gradient(ca.Callback):
         return 0
 
 
-class _LagrangianHessian(ca.Callback):
-    """fatrop's `nlp_hess_l`: (x, p, σ, λ) → (∇ₓ(σ f + λᵀ g), ∇²ₓ(σ f + λᵀ g)) with the full symmetric Hessian."""
+class _LagrangianCallback(ca.Callback):
+    """A callback of fatrop's oracle on (x, p, σ, λ): the inputs, their sparsity and the Jacobian's triplets,
+    shared by the Lagrangian's Hessian and the values at the solution; subclasses name their outputs."""
+
+    NAME: str = ""
+    OUTPUTS: tuple[str, ...] = ()
 
     def __init__(self, nlp: _Remembered, n_p: int):
         ca.Callback.__init__(self)
         self.nlp, self.n_p = nlp, n_p
-        self.full, self.source = _symmetric(nlp.hess_sparsity)
+        self.setup()
         jr, jc = (np.asarray(a, dtype=np.int64) for a in nlp.jac_sparsity.get_triplet())
         self.jac_rows, self.jac_cols = jr, jc
-        self.construct("nlp_hess_l", {})
+        self.construct(self.NAME, {})
+
+    def setup(self) -> None:
+        """What a subclass needs before `construct` asks for its sparsity."""
 
     def get_n_in(self) -> int:
         return 4
 
     def get_n_out(self) -> int:
-        return 2
+        return len(self.OUTPUTS)
 
     def get_name_in(self, i: int) -> str:
         return ("x", "p", "lam_f", "lam_g")[i]
 
     def get_name_out(self, i: int) -> str:
-        return ("grad_gamma_x", "hess_gamma_x_x")[i]
+        return self.OUTPUTS[i]
 
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense((self.nlp.n_x, self.n_p, 1, self.nlp.n_g)[i], 1)
 
-    def get_sparsity_out(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.nlp.n_x, 1) if i == 0 else self.full
-
     def has_eval_buffer(self) -> bool:
         return True
 
-    def eval_buffer(self, arg, res) -> int:
+    def inputs(self, arg) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
         nlp = self.nlp
         x = np.frombuffer(arg[0], dtype=np.float64)
         p = np.frombuffer(arg[1], dtype=np.float64) if arg[1] is not None else np.zeros(0)
         lam_f = float(np.frombuffer(arg[2], dtype=np.float64)[0]) if arg[2] is not None else 0.0
         lam_g = np.frombuffer(arg[3], dtype=np.float64) if arg[3] is not None else np.zeros(nlp.n_g)
+        return x, p, lam_f, lam_g
+
+    def gradient(self, x, p, lam_f, lam_g) -> np.ndarray:
+        return _lagrangian_gradient(self.nlp, x, p, lam_f, lam_g, self.jac_rows, self.jac_cols)
+
+
+class _LagrangianHessian(_LagrangianCallback):
+    """fatrop's `nlp_hess_l`: (x, p, σ, λ) → (∇ₓ(σ f + λᵀ g), ∇²ₓ(σ f + λᵀ g)) with the full symmetric Hessian."""
+
+    NAME = "nlp_hess_l"
+    OUTPUTS = ("grad_gamma_x", "hess_gamma_x_x")
+
+    def setup(self) -> None:
+        self.full, self.source = _symmetric(self.nlp.hess_sparsity)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.nlp.n_x, 1) if i == 0 else self.full
+
+    def eval_buffer(self, arg, res) -> int:
+        x, p, lam_f, lam_g = self.inputs(arg)
         if res[0] is not None:
-            np.frombuffer(res[0], dtype=np.float64)[:] = _lagrangian_gradient(nlp, x, p, lam_f, lam_g, self.jac_rows,
-                                                                              self.jac_cols)
+            np.frombuffer(res[0], dtype=np.float64)[:] = self.gradient(x, p, lam_f, lam_g)
         if res[1] is not None:
-            np.frombuffer(res[1], dtype=np.float64)[:] = nlp.hessian(x, p, lam_f, lam_g)[self.source]
+            np.frombuffer(res[1], dtype=np.float64)[:] = self.nlp.hessian(x, p, lam_f, lam_g)[self.source]
         return 0
 
 
@@ -579,51 +602,25 @@ def solve_stagewise(ocp, warm=None):
                      lam_x=out["lam_x"], lam_g=out["lam_g"])
 
 
-class _Values(ca.Callback):
+class _Values(_LagrangianCallback):
     """nlpsol's `nlp_grad` (its f and g at the solution): (x, p, σ, λ) → (f, g, ∇ₓ(σ f + λᵀ g), NaN for the
     gradient in p, which nothing here asks for: calc_lam_p is off)."""
 
-    def __init__(self, nlp: _Remembered, n_p: int):
-        ca.Callback.__init__(self)
-        self.nlp, self.n_p = nlp, n_p
-        jr, jc = (np.asarray(a, dtype=np.int64) for a in nlp.jac_sparsity.get_triplet())
-        self.jac_rows, self.jac_cols = jr, jc
-        self.construct("nlp_grad", {})
-
-    def get_n_in(self) -> int:
-        return 4
-
-    def get_n_out(self) -> int:
-        return 4
-
-    def get_name_in(self, i: int) -> str:
-        return ("x", "p", "lam_f", "lam_g")[i]
-
-    def get_name_out(self, i: int) -> str:
-        return ("f", "g", "grad_gamma_x", "grad_gamma_p")[i]
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense((self.nlp.n_x, self.n_p, 1, self.nlp.n_g)[i], 1)
+    NAME = "nlp_grad"
+    OUTPUTS = ("f", "g", "grad_gamma_x", "grad_gamma_p")
 
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense((1, self.nlp.n_g, self.nlp.n_x, self.n_p)[i], 1)
 
-    def has_eval_buffer(self) -> bool:
-        return True
-
     def eval_buffer(self, arg, res) -> int:
-        nlp = self.nlp
-        x = np.frombuffer(arg[0], dtype=np.float64)
-        p = np.frombuffer(arg[1], dtype=np.float64) if arg[1] is not None else np.zeros(0)
-        lam_f = float(np.frombuffer(arg[2], dtype=np.float64)[0]) if arg[2] is not None else 0.0
-        lam_g = np.frombuffer(arg[3], dtype=np.float64) if arg[3] is not None else np.zeros(nlp.n_g)
+        x, p, lam_f, lam_g = self.inputs(arg)
         outs = [None if r is None or len(r) == 0 else np.frombuffer(r, dtype=np.float64) for r in res]
         if outs[0] is not None:
-            outs[0][:] = nlp.f(x, p)
+            outs[0][:] = self.nlp.f(x, p)
         if outs[1] is not None:
-            outs[1][:] = nlp.g(x, p)
+            outs[1][:] = self.nlp.g(x, p)
         if outs[2] is not None:
-            outs[2][:] = _lagrangian_gradient(nlp, x, p, lam_f, lam_g, self.jac_rows, self.jac_cols)
+            outs[2][:] = self.gradient(x, p, lam_f, lam_g)
         if outs[3] is not None:
             outs[3][:] = np.nan
         return 0
