@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 
+import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -12,13 +13,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tripod_opt.model.kinematics import (
+    KNEE_GUARD,
     UnreachableError,
     check_joint_limits,
     foot_position,
     foot_rates,
+    guarded_cosine,
     hip_position,
+    ik_core,
     inverse_kinematics,
     leg_rates,
+    rates_core,
     reach_bounds_m,
 )
 from tripod_opt.model.robot import load_robot
@@ -196,3 +201,78 @@ def test_stance_leg_rates_match_finite_differences_of_ik(pose, pose_d, pose_dd, 
     rates = leg_rates(geometry, pose, pose_d, pose_dd, q_leg)
     np.testing.assert_allclose(rates.qd, qd_fd, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(rates.qdd, qdd_fd, rtol=1e-3, atol=2e-3)
+
+
+# --- the symbolic IK the optimiser evaluates (CasADi), on and off the reachable set ---------------------------
+
+def _symbolic_ik(leg: int, branch: int) -> ca.Function:
+    """(pose, foot) ↦ (θ2, θ3, θ̇2, θ̇3, θ̈2, θ̈3) of a stance leg as the OCP builds it, with its Jacobian and the
+    Hessian of the sum of its outputs (what the lifted route's A_z and curvature differentiate)."""
+    geometry = ROBOT.legs[leg]
+    x = ca.SX.sym("x", 11)  # pose, pose rate, pose acceleration, foot
+    pose, pose_d, pose_dd = (tuple(ca.vertsplit(x[k:k + 3])) for k in (0, 3, 6))
+    q2, q3 = ik_core(geometry, pose, (x[9], x[10]), branch)
+    out = ca.vertcat(q2, q3, *rates_core(geometry, pose, pose_d, pose_dd, q2, q3))
+    return ca.Function("ik", [x], [out, ca.jacobian(out, x), ca.hessian(ca.sum1(out), x)[0]])
+
+
+@SETTINGS
+@given(pose=poses, leg=legs, frac=st.floats(1e-3, 1.0 - 1e-3), direction=angle, branch=st.sampled_from([-1, 1]))
+def test_symbolic_ik_equals_the_numeric_one_inside_the_annulus(pose, leg, frac, direction, branch):
+    """θ2 wrapped to (−π, π] by both: the old symbolic form returned θ2 − 2π where the hip-to-foot direction
+    had crossed ±π in the world frame, a jump of a stance leg's joint angle under a small trunk yaw."""
+    geometry = ROBOT.legs[leg]
+    inner, outer = reach_bounds_m(geometry)
+    target = hip_position(geometry, pose) + (inner + frac * (outer - inner)) * np.array(
+        [math.cos(direction), math.sin(direction)])
+    x = np.concatenate([pose, np.zeros(6), target])
+    symbolic = np.array(_symbolic_ik(leg, branch)(x)[0]).ravel()
+    np.testing.assert_allclose(symbolic[:2], inverse_kinematics(geometry, pose, target, branch, leg + 1),
+                               rtol=0, atol=1e-12)
+
+
+def test_a_stance_hip_angle_is_continuous_when_the_foot_direction_crosses_pi():
+    """Leg 2's foot due west of its hip, the trunk yawing through that direction: θ2 moves smoothly."""
+    geometry = ROBOT.legs[1]
+    fn = _symbolic_ik(1, 1)
+    target = hip_position(geometry, np.zeros(3)) + np.array([-0.07, 0.0])
+    yaws = np.linspace(-0.02, 0.02, 9)
+    directions, angles = [], []
+    for yaw in yaws:
+        pose = np.array([0.0, 0.0, yaw])
+        rel = target - hip_position(geometry, pose)
+        directions.append(math.atan2(rel[1], rel[0]))
+        angles.append(float(fn(np.concatenate([pose, np.zeros(6), target]))[0][0]))
+    assert min(directions) < -3.0 and max(directions) > 3.0  # the world direction does wrap
+    assert np.max(np.abs(np.diff(angles))) < 0.05  # yaw steps of 0.005 rad; a wrap would be 2π
+
+
+@pytest.mark.parametrize("leg", [0, 1, 2])
+@pytest.mark.parametrize("radius", [0.0, 0.005, 0.0199, 0.1001, 0.13, 1.0])
+@pytest.mark.parametrize("branch", [-1, 1])
+def test_symbolic_ik_is_finite_with_finite_derivatives_off_the_annulus(leg, radius, branch):
+    """What an IPOPT iterate off the feasible set reaches (the old code: NaN from √(1 − cos²θ3) and ÷ sin θ3).
+    Radius 0 is the foot on the hip itself (its direction is then undefined, but nothing may be NaN)."""
+    geometry = ROBOT.legs[leg]
+    pose = np.array([0.01, -0.02, 0.3])
+    target = hip_position(geometry, pose) + radius * np.array([0.6, -0.8])
+    x = np.concatenate([pose, [0.01, -0.02, 0.3], [0.1, 0.2, -1.0], target])
+    for part in _symbolic_ik(leg, branch)(x):
+        assert np.all(np.isfinite(np.array(part))), part
+
+
+def test_guarded_cosine_is_the_identity_inside_and_a_c2_saturation_outside():
+    c = ca.SX.sym("c")
+    g = guarded_cosine(c)
+    fn = ca.Function("g", [c], [g, ca.jacobian(g, c), ca.hessian(g, c)[0]])
+    knee = 1.0 - 2.0 * KNEE_GUARD
+    inside = np.linspace(-knee, knee, 101)
+    np.testing.assert_array_equal(np.array(fn(inside.reshape(1, -1))[0]).ravel(), inside)
+    for sign in (-1.0, 1.0):
+        below, above = (np.array([float(v) for v in fn(sign * (knee + d))]) for d in (-1e-12, 1e-12))
+        np.testing.assert_allclose(above[:2], below[:2], atol=1e-9)  # value and slope continuous
+        assert abs(above[2] - below[2]) < 1.0  # curvature continuous (a C¹ blend would jump by ~1/ε = 1e5)
+    outside = np.linspace(knee, 50.0, 2001)
+    values, slopes = (np.array(v).ravel() for v in fn(outside.reshape(1, -1))[:2])
+    assert np.all(np.diff(values) >= 0) and np.all(slopes > 0) and values[-1] < 1.0 - KNEE_GUARD
+    np.testing.assert_allclose(-np.array(fn(-outside.reshape(1, -1))[0]).ravel(), values, rtol=0, atol=1e-15)

@@ -10,7 +10,9 @@ direction θ1ⁱ of the hip, the knee angle θ3 from the thigh. With trunk pose
 The inverse (eq. 2–3) is the textbook two-link solution (Craig §4.4). The
 paper's eq. (3) is garbled (its φ3 mixes θ1 into the link-angle offset); the
 form used here is θ2 = atan2(p'_y, p'_x) − θ_b − θ1 − atan2(L2 sin θ3, L1 + L2 cos θ3),
-with p' the hip-to-foot vector, which FK(IK(p)) = p confirms in the tests.
+with p' the hip-to-foot vector, which FK(IK(p)) = p confirms in the tests. `ik_core` evaluates it as one
+atan2 in the hip's radial frame (no 2π jump) and, on CasADi scalars, guards cos θ3 off the annulus so that
+the optimiser's iterates outside the reachable set stay finite.
 """
 
 from __future__ import annotations
@@ -149,17 +151,53 @@ def hip_to_foot_core(leg: LegGeometry, pose, foot):
     return (foot[0] - pose[0] - leg.hip_radius_m * cos(psi), foot[1] - pose[1] - leg.hip_radius_m * sin(psi))
 
 
+KNEE_GUARD = 1e-5
+"""The symbolic IK keeps cos θ3 within ±(1 − KNEE_GUARD) (`guarded_cosine`): 0.5 µm inside the outer rim of
+the annulus and 2.4 µm inside the inner one, far beyond `reach.epsilon_m` (2 mm), so the feasible set is
+unchanged while an iterate of the optimiser off it still gets finite values and derivatives."""
+
+
+HIP_AXIS_SHIFT = 1e-12  # relative to L1 L2, the scale of the vectors whose angle θ2 is (`ik_core`)
+
+
+def guarded_cosine(c):
+    """cos θ3 mapped into (−1 + ε, 1 − ε), ε = KNEE_GUARD: the identity on |c| ≤ 1 − 2ε, beyond it a saturation
+    (1 − 2ε) + ε s/√(1 + s²), s = (|c| − 1 + 2ε)/ε, which meets the identity with the same value, slope and
+    curvature (C²), so IPOPT's exact Hessian stays continuous. Strictly increasing: a reach row that reads the
+    guarded leg is violated exactly where the unguarded one is. Numeric callers clip to [−1, 1] instead."""
+    eps = KNEE_GUARD
+    knee = 1.0 - 2.0 * eps
+    s = (ca.fabs(c) - knee) / eps
+    saturated = ca.sign(c) * (knee + eps * s / ca.sqrt(1.0 + s * s))
+    return ca.if_else(ca.fabs(c) > knee, saturated, c)
+
+
 def ik_core(leg: LegGeometry, pose, foot, knee_sign: int):
-    """Paper eq. (2)–(3) on scalars, no reach check: (θ2, θ3) on the branch sign(θ3) = knee_sign."""
-    _, _, atan2, sqrt = _lib(pose[0], pose[1], pose[2], foot[0], foot[1])
+    """Paper eq. (2)–(3) on scalars, no reach check: (θ2, θ3) on the branch sign(θ3) = knee_sign.
+
+    Both angles come from one atan2 each, of vectors in the hip's radial frame, so θ2 ∈ (−π, π] is continuous
+    wherever the thigh does not point straight back into the trunk (far outside the ±90° hip limits): the
+    textbook form atan2(p'_y, p'_x) − ψ − β jumps by 2π where the hip-to-foot direction crosses ±π in the
+    world frame, which a stance leg can reach when the trunk yaws. Off the annulus, a symbolic cos θ3 is
+    guarded (`guarded_cosine`) so that sin θ3 ≠ 0: the IK and its rates (÷ sin θ3) stay finite.
+    """
+    cos, sin, atan2, sqrt = _lib(pose[0], pose[1], pose[2], foot[0], foot[1])
     rx, ry = hip_to_foot_core(leg, pose, foot)
+    psi = pose[2] + leg.hip_angle_rad
+    ax, ay = cos(psi) * rx + sin(psi) * ry, cos(psi) * ry - sin(psi) * rx  # hip-to-foot, hip's radial frame
     l1, l2 = leg.thigh_m, leg.shank_m
-    c3 = (rx * rx + ry * ry - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    c3 = (ax * ax + ay * ay - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     if sqrt is np.sqrt:  # numeric: rounding on the annulus boundary can give |c3| slightly > 1 (NaN)
         c3 = np.clip(c3, -1.0, 1.0)
+    else:
+        c3 = guarded_cosine(c3)
     s3 = knee_sign * sqrt(1.0 - c3 * c3)
     q3 = atan2(s3, c3)
-    q2 = atan2(ry, rx) - pose[2] - leg.hip_angle_rad - atan2(l2 * s3, l1 + l2 * c3)
+    # θ2 = angle(a) − angle(w), w = (L1 + L2 cos θ3, L2 sin θ3) the hip-to-foot vector in the thigh's frame.
+    # The shift keeps atan2's derivative (÷ |a|²|w|²) finite with the foot exactly on the hip (undefined
+    # direction); on the annulus it moves θ2 by at most 6e-12 rad (1e-13 m at the foot).
+    wx, wy = l1 + l2 * c3, l2 * s3
+    q2 = atan2(ay * wx - ax * wy, ax * wx + ay * wy + HIP_AXIS_SHIFT * l1 * l2)
     return q2, q3
 
 
