@@ -9,7 +9,7 @@ from problems import ROBOT, build, cubic_swing_x, transfer_schedule
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.metrics import trapezoid
 from tripod_opt.motion.baseline import baseline_trajectory
-from tripod_opt.ocp.costs import ENERGY_SMOOTHING_W
+from tripod_opt.ocp.costs import POWER_SCALE_W
 
 CASES = {
     "paper": {"nodes": 3},
@@ -48,12 +48,44 @@ def test_acc_reg_is_the_integral_of_the_squared_accelerations(case):
     assert ocp.cost_terms(xc)["acc_reg"] == pytest.approx(dense["acc_reg"], rel=1e-4)
 
 
-def test_energy_is_the_smoothed_integral_of_the_absolute_power(case):
-    """√(p² + δ²) − δ lies in [|p| − δ, |p|]: the term is below ∫Σ|τ q̇| by at most 6 δ T (plus quadrature)."""
+def _energy_variables(ocp) -> np.ndarray:
+    """Indices in x of the energy's epigraph variables, column-major (joint, point) like the power."""
+    return np.array([i for i in range(ocp.x.numel()) if ocp.x[i].name().startswith("energy_power")])
+
+
+def _least_epigraph(ocp, x):
+    """x with every epigraph variable at the |τ q̇| of its point: the least s the rows allow."""
+    (tau,), (v,) = ocp.values(x, ocp.points.tau), ocp.values(x, ocp.points.v)
+    power = tau * v[3:, :]
+    out = x.copy()
+    out[_energy_variables(ocp)] = np.abs(power).ravel(order="F") / POWER_SCALE_W
+    return out, power
+
+
+def test_energy_is_the_integral_of_the_absolute_power_at_the_least_epigraph(case):
+    """∫Σ s dt with s = |τ q̇| at the points is the dense ∫Σ|τ q̇| dt (Simpson against the trapezoid of a fine
+    grid; the kinks of |·| cost Simpson its order, hence 2e-3), with no smoothing bias."""
     ocp, xc, dense = case
-    value = ocp.cost_terms(xc)["energy"]
-    bias = 6 * ENERGY_SMOOTHING_W * ocp.gait.cycle_s
-    assert dense["energy"] - bias - 2e-3 * dense["energy"] <= value <= dense["energy"] * (1 + 2e-3)
+    x, power = _least_epigraph(ocp, xc)
+    assert _energy_variables(ocp).size == power.size
+    assert ocp.cost_terms(x)["energy"] == pytest.approx(dense["energy"], rel=2e-3)
+
+
+def test_the_energy_rows_are_the_epigraph_of_the_absolute_power(case):
+    """s − τq̇ ≥ 0 and s + τq̇ ≥ 0 hold at the least epigraph with one of them active at each point, and a
+    smaller s violates one."""
+    ocp, xc, _ = case
+    x, power = _least_epigraph(ocp, xc)
+    (g,) = ocp.values(x, ocp.g)
+    g = g.ravel()
+    lower = ocp.lbg
+    shrunk = x.copy()
+    shrunk[_energy_variables(ocp)] *= 0.5
+    (g_shrunk,) = ocp.values(shrunk, ocp.g)
+    rows = np.flatnonzero(np.abs(g_shrunk.ravel() - g) > 0)  # the rows that read s: the epigraph's
+    assert rows.size == 2 * power.size
+    assert np.all(g[rows] >= lower[rows] - 1e-12)
+    assert np.sum(g_shrunk.ravel()[rows] < lower[rows]) >= np.count_nonzero(np.abs(power) > 1e-9)
 
 
 def test_tau_sq_of_the_warm_start_is_the_baselines(case):

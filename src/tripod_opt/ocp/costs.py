@@ -6,7 +6,7 @@ quadrature weights w_m at the constraint points (composite Simpson); the
 peak term is an epigraph: a variable t with rows t ≥ |τ_j(t_m)|. Units are SI.
 
 - ``tau_sq``   ∫ Σ_j τ_j² dt                              [N² m² s]
-- ``energy``   ∫ Σ_j √((τ_j q̇_j)² + δ²) − δ dt           [J], δ smooths |·| at zero power
+- ``energy``   ∫ Σ_j s_j dt, s_j(t_m) ≥ |τ_j q̇_j(t_m)|      [J], an epigraph at every point (exact at the optimum)
 - ``acc_reg``  ∫ Σ_i a_i² dt over all 9 coordinates       [(m or rad)² s⁻³] (docs/model.md "Numerical notes")
 - ``peak_tau`` t ≥ |τ_j(t_m)| for all joints and points   [N m]
 """
@@ -21,8 +21,8 @@ import numpy as np
 
 from tripod_opt.ocp.points import Points
 
-ENERGY_SMOOTHING_W = 1e-5
 PEAK_SCALE_NM = 0.01  # unit of the scaled epigraph variable and of its rows
+POWER_SCALE_W = 0.01  # unit of the energy's epigraph variables and rows
 
 
 class AddVariable(Protocol):
@@ -61,13 +61,28 @@ class TauSq(CostTerm):
         return _integral(pts.tau**2, quadrature)
 
 
+@dataclass(frozen=True)
 class Energy(CostTerm):
-    name = "energy"
-    unit = "J"
+    """∫Σ|τ_j q̇_j| dt as an epigraph: a variable s_jm ≥ |τ_j q̇_j| at every point, and the integral of s.
+
+    Exact, and smooth for IPOPT: the rows s ∓ τ q̇ ≥ 0 are bilinear. The former smoothed integrand
+    √((τq̇)² + δ²) − δ had curvature 1/δ at zero power, where an energy optimum keeps many of its points, and
+    IPOPT did not converge on it within 1000 iterations. s starts at `start_W`, the largest |τ q̇| the joint
+    limits allow, above the power of any start within them."""
+
+    start_W: float
+
+    name: ClassVar[str] = "energy"
+    unit: ClassVar[str] = "J"
 
     def build(self, pts, quadrature, add_variable, rows):
         power = pts.tau * pts.v[3:, :]
-        return _integral(ca.sqrt(power**2 + ENERGY_SMOOTHING_W**2) - ENERGY_SMOOTHING_W, quadrature)
+        n = int(power.numel())
+        s = add_variable("energy_power", power.shape, 0.0, np.inf, self.start_W / POWER_SCALE_W) * POWER_SCALE_W
+        rows.expr.append(ca.vec(ca.vertcat(s - power, s + power)) / POWER_SCALE_W)
+        rows.lower.append(np.zeros(2 * n))
+        rows.upper.append(np.full(2 * n, np.inf))
+        return _integral(s, quadrature)
 
 
 class AccReg(CostTerm):
@@ -97,6 +112,7 @@ class PeakTau(CostTerm):
         return peak
 
 
-def cost_terms(tau_max_Nm: np.ndarray) -> tuple[CostTerm, ...]:
+def cost_terms(tau_max_Nm: np.ndarray, v_max_rad_s: np.ndarray) -> tuple[CostTerm, ...]:
     """Every term the config can weight, in the order the objective sums them."""
-    return (TauSq(), Energy(), AccReg(), PeakTau(float(np.max(tau_max_Nm))))
+    return (TauSq(), Energy(float(np.max(np.asarray(tau_max_Nm) * np.asarray(v_max_rad_s)))), AccReg(),
+            PeakTau(float(np.max(tau_max_Nm))))

@@ -464,7 +464,7 @@ class GaitOcp:
         weights = self.cfg.ocp.weights
         extra = CostRows()
         self.terms: dict[str, ca.MX] = {}
-        for term in cost_terms(self.robot.tau_max):
+        for term in cost_terms(self.robot.tau_max, self.robot.v_max):
             if getattr(weights, term.name) > 0:
                 self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
         for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
