@@ -30,6 +30,7 @@ from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import sample_times
+from tripod_opt.ocp import continuation
 from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
@@ -157,12 +158,18 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; IPOPT's solver "
         f"{'built' if build_s else 'reused'} ({build_s:.2f} s); solving (initial guess: {ocp.guess.source})")
     result, starts = best_of_k(ocp, ocp.solve(warm=warm, progress=iteration_lines(log)), cfg, log)
+    continued = continuation.retry(prep.robot, prep.gait, cfg, result, log, iteration_lines(log)) if (
+        start is None and warm is None) else None
+    if continued is not None and continued.result is not None and continued.result.success:
+        ocp, result = continued.ocp, continued.result
     log(f"IPOPT: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
              "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
     if starts is not None:
         entry["starts"] = starts
+    if continued is not None:
+        entry["continuation"] = continued.record
     if not result.success:
         diagnosis = diagnose(ocp, progress=log)
         text = diagnosis.text()

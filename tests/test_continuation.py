@@ -1,0 +1,73 @@
+"""Continuation from the ∫Στ² optimum (ocp/continuation.py): when it applies, and what a retry gives."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from problems import ROBOT, transfer_schedule
+from tripod_opt import experiment
+from tripod_opt.config import parse_config
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp import continuation
+from tripod_opt.ocp.problem import OcpResult
+
+
+def _config(**weights):
+    return parse_config({
+        "experiment": {"gaits": ["optimal"]},
+        "gait": {"phases": transfer_schedule()},
+        "stability": {"zmp_margin_m": 0.005},
+        "output": {"simulate": False, "animation": False},
+        "ocp": {"nodes_per_phase": 3, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0},
+                "weights": {"tau_sq": 0.0, "peak_tau": 0.0, "energy": 0.0, **weights}},
+    })
+
+
+def _result(status: str, success: bool) -> OcpResult:
+    return OcpResult(status, success, 1000, 1.0, 0.0, {}, 1.0, None, {}, "baseline")
+
+
+@pytest.mark.parametrize("weights,status,success,expected", [
+    ({"energy": 1.0}, "Maximum_Iterations_Exceeded", False, True),
+    ({"tau_sq": 1.0, "peak_tau": 1.0}, "Restoration_Failed", False, True),
+    ({"tau_sq": 1.0}, "Maximum_Iterations_Exceeded", False, False),  # τ² alone: nothing better to start from
+    ({"energy": 1.0}, "Infeasible_Problem_Detected", False, False),  # a conflict: another start cannot help
+    ({"energy": 1.0}, "User_Requested_Stop", False, False),
+    ({"energy": 1.0}, "Solve_Succeeded", True, False),
+])
+def test_it_applies_to_failed_solves_of_other_objectives_only(weights, status, success, expected):
+    assert continuation.applies(_config(**weights), _result(status, success)) is expected
+
+
+def test_the_first_stage_is_tau_sq_alone_with_the_same_regularisation():
+    cfg = _config(energy=2.0, peak_tau=0.5, acc_reg=3e-6)
+    w = continuation.tau_sq_config(cfg).ocp.weights
+    assert (w.tau_sq, w.peak_tau, w.energy, w.acc_reg) == (1.0, 0.0, 0.0, 3e-6)
+
+
+def test_a_retry_solves_the_objective_from_the_tau_sq_optimum():
+    cfg = _config(energy=1.0)
+    gait = build_gait(cfg.gait)
+    retried = continuation.retry(ROBOT, gait, cfg, _result("Maximum_Iterations_Exceeded", False), log=lambda _: None)
+    assert retried.tau_sq.success and retried.result.success
+    assert retried.ocp.guess.source == continuation.START_NAME
+    assert set(retried.result.cost_terms) == {"energy", "acc_reg"}
+    assert retried.record["used"] and retried.record["reason"] == "Maximum_Iterations_Exceeded"
+
+
+def test_run_optimal_retries_a_failed_solve_and_records_it(monkeypatch):
+    """The first solve made to fail (as the iteration limit did): the run's optimum is the continuation's."""
+    cfg = _config(tau_sq=1.0, peak_tau=1.0)
+    prep = experiment.prepare(cfg)
+
+    def failed(ocp, first, cfg, log):
+        return dataclasses.replace(first, status="Maximum_Iterations_Exceeded", success=False), None
+
+    monkeypatch.setattr(experiment, "best_of_k", failed)
+    run = experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
+    assert run.solved
+    assert run.entry["solver"]["start"] == continuation.START_NAME
+    assert run.entry["continuation"]["used"] is True
+    assert run.entry["continuation"]["tau_sq_stage"]["status"] == "Solve_Succeeded"
