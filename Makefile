@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 PEERS_VENV := .venv-peers
 PEERS_STAMP := $(PEERS_VENV)/.installed
 
-.PHONY: demo test lint bench peers ext clean
+.PHONY: demo test lint bench robustness peers ext clean
 
 EXT_LIB := src/tripod_opt/model/_rnea2.so
 EXT_DEPS := $(VENV)/.ext-installed
@@ -34,6 +34,11 @@ bench: $(STAMP) ext
 	$(BIN)/python benchmarks/bridge.py
 	$(BIN)/python benchmarks/solve_time.py
 	$(BIN)/python benchmarks/second_order.py
+
+# The headline problem varied (strides, footholds, orders, cycle times, branches, margins, grids, objectives,
+# infeasible cases): a table of status, iterations, τ² ratio and margins; exit 1 if a case has not the expected outcome
+robustness: $(STAMP) ext
+	$(BIN)/python benchmarks/robustness.py
 
 # Optional: a failed build does not fail make; tripod_opt then keeps its finite-difference Hessians.
 ext: $(STAMP)

@@ -8,7 +8,7 @@ Two references, both independent of the chain rule assembled in lifted.py:
 - central finite differences of the lifted route's own gradient and Jacobian (the Hessian of the
   Lagrangian is the Jacobian of its gradient), at random points and multipliers.
 
-Every cost term is on (∫τ², peak |τ| epigraph, smoothed energy, the acceleration regulariser), the trunk
+Every cost term is on (∫τ², peak |τ| epigraph, energy epigraph, the acceleration regulariser), the trunk
 is free and the schedule has transfer phases, so every family and term contributes.
 """
 
@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from problems import ROBOT, config, transfer_schedule
+from tripod_opt.model.kinematics import hip_position, reach_bounds_m
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.problem import GaitOcp
 
@@ -85,8 +86,8 @@ def test_hessian_equals_the_reference_routes(routes):
 def test_hessian_equals_differences_of_the_lagrangian_gradient(routes):
     """∇²L against central differences of ∇L = σ∇f + ∂gᵀλ, both from the lifted route, along random directions.
 
-    The smoothed energy √(p² + δ²) (δ = 1e-5 W) curves on the scale δ, so second-order differences need a
-    tiny step (measured: 1e-5 at step 1e-5, 1e-7 at 1e-6): fourth-order differences are used instead."""
+    Fourth-order differences: the Lagrangian is far from quadratic in places (the stance IK near the edge of
+    the workspace), and second-order ones need a tiny step there."""
     lifted, _, x, lam = routes
     nlp, p = lifted.nlp, lifted.p0
     sigma = 0.7
@@ -116,3 +117,22 @@ def test_both_routes_reach_the_same_optimum():
     assert lifted.status == ref.status == "Solve_Succeeded"
     assert lifted.cost_terms["tau_sq"] == pytest.approx(ref.cost_terms["tau_sq"], rel=1e-7)
     np.testing.assert_allclose(lifted.x, ref.x, atol=1e-6)
+
+
+def test_everything_is_finite_where_stance_feet_are_out_of_reach(routes):
+    """An iterate far off the feasible set (the trunk moved by decimetres): stance feet beyond the annulus, yet
+    f, g, ∇f, ∂g/∂x and ∇²L — the compiled IK functions, their Jacobians and curvatures inside — are finite
+    (IPOPT stopped on 'NaN detected for output g' before the IK was guarded)."""
+    lifted, _, _, lam = routes
+    nlp, p = lifted.nlp, lifted.p0
+    x = lifted.x0 + 8.0 * np.random.default_rng(11).normal(size=lifted.x0.size)
+    pose = nlp.state(x, p).u[:, :3]
+    farthest = 0.0
+    for leg, geometry in enumerate(ROBOT.legs):
+        stance = lifted.points.swing_leg != leg + 1
+        feet = lifted.points.footholds[stance, leg]
+        hips = np.array([hip_position(geometry, q) for q in pose[stance]])
+        farthest = max(farthest, float(np.max(np.linalg.norm(feet - hips, axis=1)) / reach_bounds_m(geometry)[1]))
+    assert farthest > 1.5  # some stance foot is half a leg length out of reach
+    for values in (nlp.f(x, p), nlp.g(x, p), nlp.gradient(x, p), nlp.jacobian(x, p), nlp.hessian(x, p, 0.7, lam)):
+        assert np.all(np.isfinite(values))
