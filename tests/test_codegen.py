@@ -78,3 +78,31 @@ def test_the_lifted_hessian_is_the_same_compiled_or_not(cache, monkeypatch):
     for compiled_value, vm_value in zip(*values):
         scale = np.abs(vm_value).max()
         assert np.abs(compiled_value - vm_value).max() <= 1e-12 * scale
+
+
+def test_the_compiled_stance_ik_is_finite_and_equal_off_the_annulus(cache):
+    """The stance IK's guard (an if_else) compiled to C: the same numbers as the virtual machine on both sides
+    of its switch, finite beyond the annulus (before the guard: NaN from √(1 − cos²θ3) in both)."""
+    from problems import ROBOT
+    from tripod_opt.model.kinematics import KNEE_GUARD, hip_position, ik_core, rates_core, reach_bounds_m
+
+    leg = ROBOT.legs[2]
+    x = ca.SX.sym("x", 11)
+    pose, pose_d, pose_dd = (tuple(ca.vertsplit(x[k:k + 3])) for k in (0, 3, 6))
+    q2, q3 = ik_core(leg, pose, (x[9], x[10]), 1)
+    out = ca.vertcat(q2, q3, *rates_core(leg, pose, pose_d, pose_dd, q2, q3))
+    originals = [ca.Function("stance_ik", [x], [out]),
+                 ca.Function("stance_ik_jac", [x], [ca.densify(ca.jacobian(out, x))]),
+                 ca.Function("stance_ik_curv", [x], [ca.densify(ca.hessian(ca.sum1(out), x)[0])])]
+    built = codegen.compiled(originals)
+    inner, outer = reach_bounds_m(leg)
+    l1l2 = leg.thigh_m * leg.shank_m
+    switch = np.sqrt(outer**2 - 2 * l1l2 * 2 * KNEE_GUARD)  # where the guard starts at the outer rim
+    pose0 = np.array([0.005, -0.01, 0.2])
+    for radius in (0.5 * (inner + outer), switch * (1 - 1e-9), switch * (1 + 1e-9), outer * 1.01, 0.15, 0.5 * inner):
+        foot = hip_position(leg, pose0) + radius * np.array([0.8, -0.6])
+        args = np.concatenate([pose0, [0.01, 0.02, -0.3], [0.1, -0.2, 0.5], foot])
+        for fn, ext in zip(originals, built):
+            ours, theirs = np.array(ext(args)), np.array(fn(args))
+            assert np.all(np.isfinite(ours))
+            np.testing.assert_allclose(ours, theirs, rtol=1e-12, atol=1e-12 * np.abs(theirs).max())
