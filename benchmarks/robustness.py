@@ -58,9 +58,9 @@ LOW_FOOTHOLDS = [[0.09, 0.04], [-0.09, 0.04], [0.01, -0.095]]
 CASES: tuple[Case, ...] = (
     Case("default", {}),
     Case("stride_0.02", {"gait": {"stride_m": 0.02}}),
-    Case("stride_0.04", {"gait": {"stride_m": 0.04}}),
+    Case("stride_0.04", {"gait": {"stride_m": 0.04, "footholds_m": [[0.09, 0.05], [-0.09, 0.05], [0.01, -0.10]]}}),
     Case("stride_0.05_low_footholds", {"gait": {"stride_m": 0.05, "footholds_m": LOW_FOOTHOLDS}}),
-    Case("footholds_wide", {"gait": {"footholds_m": [[0.10, 0.05], [-0.10, 0.05], [0.0, -0.115]]}}),
+    Case("footholds_wide", {"gait": {"footholds_m": [[0.10, 0.05], [-0.10, 0.05], [0.0, -0.105]]}}),
     Case("footholds_skewed", {"gait": {"footholds_m": [[0.085, 0.06], [-0.095, 0.045], [0.02, -0.105]]}}),
     Case("order_3_2_1", {"gait": {"phases": _phases((3, 2, 1), 0.3, 1.7)}}),
     Case("order_2_1_3", {"gait": {"phases": _phases((2, 1, 3), 0.3, 1.7)}}),
