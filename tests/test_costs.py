@@ -95,6 +95,18 @@ def test_tau_sq_of_the_warm_start_is_the_baselines(case):
     assert ocp.cost_terms(ocp.x0)["tau_sq"] == pytest.approx(dense["tau_sq"], rel=1e-2)
 
 
+def test_the_energy_of_the_warm_start_is_the_baselines(case):
+    """The epigraph starts at the least s its rows allow, |τ q̇| of the start: the objective is then normalised by
+    the baseline's own energy. (A constant start at the largest |τ q̇| the limits allow put the scale 600× off;
+    energy alone then took 313 to 926 iterations depending on that constant, 336 from this start.)"""
+    ocp, _, _ = case
+    start, _ = _least_epigraph(ocp, ocp.x0)
+    np.testing.assert_array_equal(ocp.x0, start)
+    knee = ocp.cfg.robot.knee_branch
+    dense = _dense_integrals(ocp, lambda t: baseline_trajectory(ROBOT, ocp.gait, knee, t=t))
+    assert ocp.cost_terms(ocp.x0)["energy"] == pytest.approx(dense["energy"], rel=1e-2)
+
+
 def test_objective_is_the_weighted_sum_normalised_at_the_warm_start(case):
     ocp, xc, _ = case
     def f(x):

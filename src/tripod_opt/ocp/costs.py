@@ -36,6 +36,8 @@ class CostRows:
     expr: list = field(default_factory=list)
     lower: list = field(default_factory=list)
     upper: list = field(default_factory=list)
+    # (variable, its start): the value, an expression of the motion, that the variable takes at the start
+    starts: list = field(default_factory=list)
 
 
 class CostTerm:
@@ -61,27 +63,26 @@ class TauSq(CostTerm):
         return _integral(pts.tau**2, quadrature)
 
 
-@dataclass(frozen=True)
 class Energy(CostTerm):
     """∫Σ|τ_j q̇_j| dt as an epigraph: a variable s_jm ≥ |τ_j q̇_j| at every point, and the integral of s.
 
     Exact, and smooth for IPOPT: the rows s ∓ τ q̇ ≥ 0 are bilinear. The former smoothed integrand
     √((τq̇)² + δ²) − δ had curvature 1/δ at zero power, where an energy optimum keeps many of its points, and
-    IPOPT did not converge on it within 1000 iterations. s starts at `start_W`, the largest |τ q̇| the joint
-    limits allow, above the power of any start within them."""
+    IPOPT did not converge on it within 1000 iterations. s starts at |τ q̇| of the start (`CostRows.starts`),
+    so the objective is normalised by the start's own energy, as every other term is."""
 
-    start_W: float
-
-    name: ClassVar[str] = "energy"
-    unit: ClassVar[str] = "J"
+    name = "energy"
+    unit = "J"
 
     def build(self, pts, quadrature, add_variable, rows):
         power = pts.tau * pts.v[3:, :]
         n = int(power.numel())
-        s = add_variable("energy_power", power.shape, 0.0, np.inf, self.start_W / POWER_SCALE_W) * POWER_SCALE_W
+        scaled = add_variable("energy_power", power.shape, 0.0, np.inf, 0.0)
+        s = scaled * POWER_SCALE_W
         rows.expr.append(ca.vec(ca.vertcat(s - power, s + power)) / POWER_SCALE_W)
         rows.lower.append(np.zeros(2 * n))
         rows.upper.append(np.full(2 * n, np.inf))
+        rows.starts.append((scaled, ca.fabs(power) / POWER_SCALE_W))
         return _integral(s, quadrature)
 
 
@@ -112,7 +113,6 @@ class PeakTau(CostTerm):
         return peak
 
 
-def cost_terms(tau_max_Nm: np.ndarray, v_max_rad_s: np.ndarray) -> tuple[CostTerm, ...]:
+def cost_terms(tau_max_Nm: np.ndarray) -> tuple[CostTerm, ...]:
     """Every term the config can weight, in the order the objective sums them."""
-    return (TauSq(), Energy(float(np.max(np.asarray(tau_max_Nm) * np.asarray(v_max_rad_s)))), AccReg(),
-            PeakTau(float(np.max(tau_max_Nm))))
+    return (TauSq(), Energy(), AccReg(), PeakTau(float(np.max(tau_max_Nm))))

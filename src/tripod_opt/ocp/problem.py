@@ -464,11 +464,13 @@ class GaitOcp:
         weights = self.cfg.ocp.weights
         extra = CostRows()
         self.terms: dict[str, ca.MX] = {}
-        for term in cost_terms(self.robot.tau_max, self.robot.v_max):
+        for term in cost_terms(self.robot.tau_max):
             if getattr(weights, term.name) > 0:
                 self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
         for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
             rows.add(expr, lo, hi)
+        self._cost_starts = [(next(k for k, sym in enumerate(variables.syms) if sym is var), value)
+                             for var, value in extra.starts]
         return sum((self.params.add(f"weight.{name}", getattr(weights, name)) * term
                     for name, term in self.terms.items()), self.sym(0))
 
@@ -489,6 +491,9 @@ class GaitOcp:
         self._objective_raw = objective
         self._value_functions: dict[str, ca.Function] = {}
         self._solvers: dict[tuple, tuple] = {}
+        offsets = np.cumsum([0, *(int(sym.numel()) for sym in variables.syms)])
+        for k, value in self._cost_starts:  # cost variables that start at a value of the start's motion
+            self.x0[offsets[k]:offsets[k + 1]] = self.values(self.x0, value, self.params.array())[0].ravel(order="F")
         self.p0 = self._scaled(self.params.array())
         self.objective_scale = float(self.p0[-1])
         self._term_exprs = ca.vertcat(*self.terms.values())
