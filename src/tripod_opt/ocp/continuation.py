@@ -9,8 +9,8 @@ baseline, and then the configured objective from that optimum resampled (`GaitOc
 `warmstart.from_motion`). The τ² problem comes from `cache.problem_for`, shared with other runs of the process.
 
 It is a fallback, not the first attempt: with the energy as an epigraph (`costs.Energy`) every objective of
-`[ocp.weights]` solves the default problem directly, and directly lands in an optimum at least as good
-(energy alone: 0.03444 J directly, 0.03455 J through the τ² optimum; docs/optimisation.md "Robustness").
+`[ocp.weights]` solves the default problem directly, and neither start wins every time, in iterations or in
+the optimum reached (docs/optimisation.md "Robustness").
 """
 
 from __future__ import annotations
