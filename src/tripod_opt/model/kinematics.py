@@ -152,9 +152,10 @@ def hip_to_foot_core(leg: LegGeometry, pose, foot):
 
 
 KNEE_GUARD = 1e-5
-"""The symbolic IK keeps cos θ3 within ±(1 − KNEE_GUARD) (`guarded_cosine`): 0.5 µm inside the outer rim of
-the annulus and 2.4 µm inside the inner one, far beyond `reach.epsilon_m` (2 mm), so the feasible set is
-unchanged while an iterate of the optimiser off it still gets finite values and derivatives."""
+"""The symbolic IK keeps cos θ3 within ±(1 − KNEE_GUARD) (`guarded_cosine`). The guard acts from 0.5 µm inside
+the outer rim of the annulus and 2.4 µm inside the inner one, outside the band `reach.epsilon_m` (2 mm) keeps
+the legs in, so the feasible set is unchanged while an iterate of the optimiser off it still gets finite
+values and derivatives."""
 
 
 HIP_AXIS_SHIFT = 1e-12  # relative to L1 L2, the scale of the vectors whose angle θ2 is (`ik_core`)
