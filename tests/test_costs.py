@@ -98,7 +98,7 @@ def test_tau_sq_of_the_warm_start_is_the_baselines(case):
 def test_the_energy_of_the_warm_start_is_the_baselines(case):
     """The epigraph starts at the least s its rows allow, |τ q̇| of the start: the objective is then normalised by
     the baseline's own energy. (A constant start at the largest |τ q̇| the limits allow put the scale 600× off;
-    energy alone then took 313 to 926 iterations depending on that constant, 336 from this start.)"""
+    energy alone then took 313 to 926 iterations depending on that constant, 341 from this start.)"""
     ocp, _, _ = case
     start, _ = _least_epigraph(ocp, ocp.x0)
     np.testing.assert_array_equal(ocp.x0, start)

@@ -77,7 +77,9 @@ class Energy(CostTerm):
     def build(self, pts, quadrature, add_variable, rows):
         power = pts.tau * pts.v[3:, :]
         n = int(power.numel())
-        scaled = add_variable("energy_power", power.shape, 0.0, np.inf, 0.0)
+        # no bound s ≥ 0: the rows imply it, and with it three constraints would be active wherever the power is
+        # zero (degenerate; τ² + energy took 558 iterations with it, 457 without)
+        scaled = add_variable("energy_power", power.shape, -np.inf, np.inf, 0.0)
         s = scaled * POWER_SCALE_W
         rows.expr.append(ca.vec(ca.vertcat(s - power, s + power)) / POWER_SCALE_W)
         rows.lower.append(np.zeros(2 * n))
