@@ -126,7 +126,7 @@ class Row:
     required_margin_m: float | None = None  # None: the config never got as far as a run
     diagnosis: str = ""  # first line of the diagnosis or of the bad-input error
     continuation: bool = False
-    resolves: int = 0  # ZMP re-solves (experiment.tighten_zmp) until the margin held between the points
+    resolves: int = 0  # re-solves (experiment.tighten_limits) until the limits held between the points
     notes: dict = field(default_factory=dict)
 
     @property
@@ -175,7 +175,7 @@ def run_case(case: Case) -> Row:
     row = dict(name=case.name, status=status, exit_code=code, iterations=solver["iterations"],
                time_s=solver["solve_time_s"], required_margin_m=cfg.stability.zmp_margin_m,
                continuation=bool(run.entry.get("continuation", {}).get("used")),
-               resolves=len(run.entry.get("zmp_resolves", [])))
+               resolves=len(run.entry.get("limit_resolves", [])))
     if run.solved:
         row["tau_sq_ratio"] = run.entry["tau_sq_integral_N2m2s"] / baseline_tau_sq
         row["min_margin_m"] = min(run.entry["zmp_min_margin_m"].values())
@@ -201,7 +201,7 @@ def _fmt(value, spec: str, scale: float = 1.0) -> str:
 
 def table(cases_rows: list[tuple[Case, Row]]) -> str:
     head = ("| case | status | exit | it | time (s) | ∫τ² / baseline | min ZMP margin (mm) | required (mm) | "
-            "continuation | ZMP re-solves | verdict | diagnosis (first line) |")
+            "continuation | re-solves | verdict | diagnosis (first line) |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for case, row in cases_rows:
         lines.append(

@@ -68,10 +68,10 @@ def _without_timings(value):
 
 def test_same_config_same_summary(tmp_path, capsys):
     """N = 3 is coarse: between the constraint points the ZMP comes 0.18 mm inside the 5 mm margin (and leg 3
-    0.02 mm beyond its reach); with the ZMP re-solves off the run is written, flagged, and exits with
+    0.02 mm beyond its reach); with the re-solves off the run is written, flagged, and exits with
     EXIT_LIMIT_BROKEN."""
     path = tmp_path / "small.toml"
-    path.write_text(SMALL.replace("nodes_per_phase = 3\n", "nodes_per_phase = 3\nzmp_resolves = 0\n"))
+    path.write_text(SMALL.replace("nodes_per_phase = 3\n", "nodes_per_phase = 3\nlimit_resolves = 0\n"))
     cache.clear()  # the first run builds its NLP (and logs the build), the second reuses it
     summaries = []
     for run in ("a", "b"):
@@ -108,16 +108,17 @@ def test_same_config_same_summary(tmp_path, capsys):
 
 
 def test_a_margin_broken_between_the_points_is_re_solved_until_it_holds(tmp_path):
-    """The same coarse run with `ocp.zmp_resolves` at its default: the ZMP rows move in by twice the shortfall
-    and the warm-started re-solve holds the configured 5 mm on both grids; each round is recorded. (Leg 3's
-    reach, 0.01 mm past its annulus between these few points, is still reported.)"""
+    """The same coarse run with `ocp.limit_resolves` at its default: the ZMP rows move in by twice the
+    shortfall and the warm-started re-solve holds the configured 5 mm on both grids; each round is recorded.
+    (Leg 3's reach, 0.01 mm past its annulus between these few points, is still reported.)"""
     path = tmp_path / "small.toml"
     path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false'))
     cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
     optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
-    rounds = optimal["zmp_resolves"]
+    rounds = optimal["limit_resolves"]
     assert 1 <= len(rounds) <= 3 and all(r["status"] == "Solve_Succeeded" for r in rounds)
-    assert rounds[0]["extra_margin_m"] == pytest.approx(2 * rounds[0]["shortfall_m"])
+    first = rounds[0]
+    assert first["moved_in"]["zmp_margin"] == pytest.approx(2 * first["shortfalls"]["zmp_margin"])
     assert "zmp_margin (output grid)" not in optimal["limits"]["broken"]
     zmp = [c for c in optimal["limits"]["checks"] if c["limit"] == "zmp_margin"]
     assert {c["grid"] for c in zmp} == {"fine", "output"}

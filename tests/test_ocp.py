@@ -222,3 +222,28 @@ def test_the_solver_is_built_once_per_option_set(solved):
     copy = ocp.with_config(ocp.cfg)
     assert copy.build_solver() == 0.0  # the session fixture has solved with these options
     assert copy._solvers is ocp._solvers
+
+
+def test_rows_moved_in_tighten_only_the_named_family_and_the_warm_solve_keeps_the_new_limit(solved):
+    """`with_rows_moved_in`: the joint-limit rows' bounds move in by the amount (rad, through each row's
+    scale), every other row stays, and a warm re-solve holds the tightened rows: the hips and knees then keep
+    that far inside their limits at every constraint point between the nodes."""
+    ocp, result = solved
+    amount = 2e-3
+    moved = ocp.with_rows_moved_in({"joint_limits": amount})
+    assert moved.g is ocp.g  # the same NLP: only bounds changed
+    changed = np.zeros(ocp.lbg.size, dtype=bool)
+    for block, rows in zip(ocp.blocks, ocp.block_rows):
+        if block.family != "joint_limits":
+            continue
+        changed[rows] = True
+        finite = np.isfinite(ocp.ubg[rows])
+        np.testing.assert_allclose((ocp.ubg[rows] - moved.ubg[rows])[finite], (amount / block.scale)[finite])
+    assert changed.any()
+    np.testing.assert_array_equal(moved.lbg[~changed], ocp.lbg[~changed])
+    np.testing.assert_array_equal(moved.ubg[~changed], ocp.ubg[~changed])
+    again = moved.solve(warm=result)
+    assert again.success
+    for block, value in zip(ocp.blocks, ocp.block_values(again.x)):
+        if block.family == "joint_limits":
+            assert np.all(block.excess(value) <= -amount + 1e-7)  # inside by the amount, to IPOPT's tolerance

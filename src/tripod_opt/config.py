@@ -229,10 +229,11 @@ class OcpConfig:
     """Best of K starts: the baseline, then coarse-to-fine and perturbed ones (ocp/multistart.py)."""
     zmp_buffer_m: float = 1e-4
     """Added to the ZMP margin at the constraint points so that it holds between them [m]."""
-    zmp_resolves: int = 3
-    """When the optimum's ZMP margin still dips below the configured one between the points (fine or output
-    grid), re-solve, warm-started, with the ZMP rows moved further in by twice the shortfall, up to this many
-    times (0: report the broken margin and exit 4 at once)."""
+    limit_resolves: int = 3
+    """When the optimum still breaks a configured limit between the points (fine or output grid), re-solve,
+    warm-started, with that limit's point rows moved in by twice the shortfall, up to this many times: the ZMP
+    margin, and the joint, velocity and torque limits and the trunk box (0: report the broken limit and exit 4
+    at once; the reach and the grip keep their point buffers only)."""
     reach_buffer_m: float = 1e-5
     """The reach annulus shrunk by this at the constraint points (beyond `reach.epsilon_m`), so that it holds
     between them: without it the optimum crossed the annulus between the points by 0.3–6 µm [m]."""
@@ -387,7 +388,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
     OutputConfig: {"dt_s": POSITIVE, "simulation_dt_s": POSITIVE},
     OcpConfig: {"nodes_per_phase": Bound(2, MAX_NODES_PER_PHASE, reason=_GRID_MEMORY),
                 "points_per_interval": Bound(2, MAX_POINTS_PER_INTERVAL, reason=_GRID_MEMORY),
-                "starts": Bound(1), "zmp_buffer_m": NON_NEGATIVE, "zmp_resolves": Bound(0, 10),
+                "starts": Bound(1), "zmp_buffer_m": NON_NEGATIVE, "limit_resolves": Bound(0, 10),
                 "reach_buffer_m": NON_NEGATIVE,
                 "limit_buffer_rad": NON_NEGATIVE},
     WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg")},

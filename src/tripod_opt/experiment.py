@@ -22,9 +22,10 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
   more than 1e-6 in SI units on the fine or the output grid, the points
   between the optimiser's constraint points. The results are written, the
   broken limits flagged in summary.json (`limits`), report.md and on stderr;
-  a broken ZMP margin is first re-solved away (`tighten_zmp`, at most
-  `ocp.zmp_resolves` times); for the other limits a finer `ocp.nodes_per_phase`
-  or a larger point buffer is the user's choice.
+  a limit crossed between the points is first re-solved away
+  (`tighten_limits`, at most `ocp.limit_resolves` times: the ZMP margin and the
+  box limits); for the reach and the grip a finer `ocp.nodes_per_phase` or a
+  larger point buffer is the user's choice.
 - 130 (`EXIT_INTERRUPTED`): Ctrl-C. IPOPT stops at once, nothing is written
   and the previous results folder is left as it was.
 """
@@ -197,37 +198,51 @@ def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
             "objective": result.objective, "row_violation": row_violation, "text": text}
 
 
-def _zmp_shortfall_m(verification: Verification) -> float:
-    """How far the smallest ZMP margin of either grid falls below the configured one [m]; 0 when it holds."""
-    return max((c.excess for c in verification.broken if c.limit == "zmp_margin"), default=0.0)
+# Families whose rows bound the physical value itself, so that moving a row bound by an amount moves the
+# motion's limit by that amount (the ZMP's rows are moved through its margin parameter instead).
+MOVABLE_ROWS = ("joint_limits", "velocity_limits", "torque_limits", "trunk_bounds")
 
 
-def tighten_zmp(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
-                log: Log) -> tuple[OcpResult, Verification, list[dict]]:
-    """Re-solve while the ZMP margin breaks between the constraint points (`ocp.zmp_resolves` times at most).
+def _shortfalls(verification: Verification) -> dict[str, float]:
+    """The largest amount each broken limit is exceeded by, on either grid (SI units), for the ones a re-solve
+    can move: the ZMP margin and MOVABLE_ROWS."""
+    out: dict[str, float] = {}
+    for check in verification.broken:
+        if (check.limit == "zmp_margin" or check.limit in MOVABLE_ROWS) and check.excess > 0:
+            out[check.limit] = max(out.get(check.limit, 0.0), check.excess)
+    return out
 
-    The point rows see the configured margin plus `ocp.zmp_buffer_m`; a motion that swings fast between the
-    points (a coarse grid, the peak-τ objective) can still dip below it there. Each round moves the rows in by
-    twice the shortfall found (the margin is an NLP parameter: the same solver, warm-started from the last
-    optimum) and checks the configured margin again on both grids. A round that does not solve ends the loop
-    with the last optimum, whose broken margin is then reported (exit 4).
+
+def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
+                   log: Log) -> tuple[OcpResult, Verification, list[dict]]:
+    """Re-solve while a limit breaks between the constraint points (`ocp.limit_resolves` times at most).
+
+    The point rows carry buffers (`ocp.zmp_buffer_m`, `ocp.limit_buffer_rad`); a motion that swings fast
+    between the points (a coarse grid, the peak-τ objective) can still cross the limit there. Each round moves
+    the broken limits' rows in by twice the shortfall found, accumulated over the rounds: the ZMP margin
+    through its NLP parameter, the box families through their row bounds (`GaitOcp.with_rows_moved_in`); the
+    same solver, warm-started from the last optimum. The configured limits are then checked again on both
+    grids. A round that does not solve ends the loop with the last optimum, whose broken limits are reported.
     """
     rounds: list[dict] = []
-    extra = 0.0
-    while len(rounds) < cfg.ocp.zmp_resolves and (shortfall := _zmp_shortfall_m(verification)) > 0:
-        extra += 2.0 * shortfall
-        log(f"ZMP margin short by {shortfall * 1e3:.3f} mm between the points: re-solving with the point rows "
-            f"{extra * 1e3:.3f} mm further in (round {len(rounds) + 1} of at most {cfg.ocp.zmp_resolves})")
-        raised = ocp.with_config(replace_section(cfg, "stability", zmp_margin_m=cfg.stability.zmp_margin_m + extra))
+    moved: dict[str, float] = {}
+    while len(rounds) < cfg.ocp.limit_resolves and (short := _shortfalls(verification)):
+        for limit, amount in short.items():
+            moved[limit] = moved.get(limit, 0.0) + 2.0 * amount
+        log(f"limits crossed between the points ({', '.join(f'{k} by {v:.3g}' for k, v in short.items())}, SI): "
+            f"re-solving with their rows moved in ({', '.join(f'{k} {v:.3g}' for k, v in moved.items())}; round "
+            f"{len(rounds) + 1} of at most {cfg.ocp.limit_resolves})")
+        margin = cfg.stability.zmp_margin_m + moved.get("zmp_margin", 0.0)
+        raised = ocp.with_config(replace_section(cfg, "stability", zmp_margin_m=margin)).with_rows_moved_in(moved)
         raised.build_solver(warm=True, hooked=True)
         again = raised.solve(warm=result, progress=iteration_lines(log))
-        rounds.append({"extra_margin_m": extra, "shortfall_m": shortfall, "status": again.status,
+        rounds.append({"shortfalls": short, "moved_in": dict(moved), "status": again.status,
                        "iterations": again.iterations, "solve_time_s": again.solve_time_s})
         if not again.success:
-            log.error(f"the ZMP re-solve {len(rounds)} ended with {again.status}; keeping the previous optimum")
+            log.error(f"re-solve {len(rounds)} ended with {again.status}; keeping the previous optimum")
             break
         result = again
-        verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)  # the configured margin
+        verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)  # the configured limits
     return result, verification, rounds
 
 
@@ -283,9 +298,9 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
-    result, verification, resolves = tighten_zmp(ocp, cfg, result, verification, log)
+    result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
     if resolves:
-        entry["zmp_resolves"] = resolves
+        entry["limit_resolves"] = resolves
         entry["cost_terms"] = result.cost_terms
         entry["constraint_point_violation"] = result.worst_violation
         traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))

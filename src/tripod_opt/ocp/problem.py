@@ -515,14 +515,18 @@ class GaitOcp:
                 rows.add(ca.vec(ch.sym @ sparse_dm(d)), np.zeros(n), np.zeros(n))
         skip = self.node_variable_mask()
         blocks = []
+        self.block_rows: list[slice | None] = []  # where each block's rows are in g (None: relaxed rows)
         for family in self.enabled:
             for block in family.all_blocks(self.points, skip):
                 blocks.append(block)
                 row = block.expr / ca.DM(block.scale)
                 lo, hi = block.lower / block.scale, block.upper / block.scale
                 if self.relaxation is None or family.hard or block.hard:
+                    start = sum(lower.size for lower in rows.lower)
+                    self.block_rows.append(slice(start, start + block.size))
                     rows.add(row, lo, hi)
                 else:
+                    self.block_rows.append(None)
                     self.relaxation.relax(block, row, lo, hi, variables, rows)
         return blocks
 
@@ -585,7 +589,7 @@ class GaitOcp:
         weights = cfg.ocp.weights
         flags = dataclasses.replace(weights, **{f.name: float(getattr(weights, f.name) > 0)
                                                 for f in dataclasses.fields(weights)})
-        ocp = dataclasses.replace(cfg.ocp, weights=flags, ipopt={}, zmp_resolves=0)
+        ocp = dataclasses.replace(cfg.ocp, weights=flags, ipopt={}, limit_resolves=0)
         neutral = dataclasses.replace(cfg, ocp=ocp, stability=dataclasses.replace(cfg.stability, zmp_margin_m=0.0),
                                       experiment=type(cfg.experiment)(), output=type(cfg.output)(), source="")
         return repr(neutral)
@@ -616,6 +620,21 @@ class GaitOcp:
         other.families = build_families(cfg, self.robot, self.gait, tuple(type(f) for f in self.families))
         other.p0 = p0
         other.objective_scale = float(p0[-1])
+        return other
+
+    def with_rows_moved_in(self, amounts: dict[str, float]) -> GaitOcp:
+        """A copy whose row bounds of the named families are moved inwards by `amounts[family]` (in the
+        family's unit; for families whose rows bound the physical value itself: joint, velocity and torque
+        limits, the trunk box). Bounds only: the same NLP and solvers, so a warm start re-solves it at once."""
+        other = copy.copy(self)
+        other.lbg, other.ubg = self.lbg.copy(), self.ubg.copy()
+        for block, rows in zip(self.blocks, self.block_rows):
+            amount = amounts.get(block.family, 0.0)
+            if amount <= 0 or rows is None:
+                continue
+            step = amount / block.scale
+            other.lbg[rows] = np.where(np.isfinite(self.lbg[rows]), self.lbg[rows] + step, self.lbg[rows])
+            other.ubg[rows] = np.where(np.isfinite(self.ubg[rows]), self.ubg[rows] - step, self.ubg[rows])
         return other
 
     # --- solving ----------------------------------------------------------------------------
