@@ -40,12 +40,13 @@ def test_diagnosis_names_reach_in_the_phases_where_leg_3_stands(diagnosed):
 
 def test_diagnosis_amount_is_the_geometric_excess(diagnosed):
     """With the trunk on the paper's line, leg 3 is farthest from its foothold at the end of phase 0 (t = 2 s)."""
-    prep, _, _, diagnosis = diagnosed
+    prep, ocp, _, diagnosis = diagnosed
     leg = prep.robot.legs[2]
     phase0 = next(s for s in diagnosis.shortfalls if s.phase == 0)
     pose = prep.gait.paper_trunk(2.0)[0]
     d_sq = float(np.sum((prep.gait.footholds_m[2] - hip_position(leg, pose)) ** 2))
-    expected = d_sq - (reach_bounds_m(leg)[1] - EPSILON_M) ** 2
+    # the relaxed rows are the OCP's: the annulus shrunk by ε and by the point buffer
+    expected = d_sq - (reach_bounds_m(leg)[1] - EPSILON_M - ocp.cfg.ocp.reach_buffer_m) ** 2
     assert phase0.time_s == pytest.approx(2.0)
     assert phase0.max_slack == pytest.approx(expected, rel=1e-6)
 
