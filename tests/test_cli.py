@@ -212,6 +212,7 @@ def test_a_huge_stride_is_reported_in_short_numbers(tmp_path, capsys):
     assert cli.main(["check", str(path)]) == experiment.EXIT_BAD_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "1e+300" in err[0] and len(err[0]) < 300, err
+    assert ": gait.stride_m: " in err[0]  # the footholds as configured are reachable; the stride moved them
 
 
 def _digests(folder: Path) -> dict[str, str]:

@@ -117,7 +117,9 @@ def prepare(cfg: Config) -> Prepared:
         try:
             check_footholds(robot, g, cfg.robot.knee_branch)
         except UnreachableError as exc:
-            raise ConfigError(f"gait.footholds_m[{exc.leg - 1}]", str(exc)) from None
+            # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
+            field = f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m"
+            raise ConfigError(field, str(exc)) from None
     return Prepared(robot, gait, base_gait)
 
 

@@ -29,9 +29,10 @@ from tripod_opt.model.robot import LegGeometry, Robot, joint_cols
 class UnreachableError(ValueError):
     """A foot target outside a leg's reachable annulus or joint limits; `leg` is the 1-based leg number."""
 
-    def __init__(self, message: str, leg: int = 0):
+    def __init__(self, message: str, leg: int = 0, time_s: float | None = None):
         super().__init__(message)
         self.leg = leg
+        self.time_s = time_s  # when in the cycle, if known (the footholds are checked at every phase switch)
 
 
 def unit(phi: float | np.ndarray) -> np.ndarray:

@@ -55,7 +55,7 @@ def check_footholds(robot: Robot, gait: Gait, knee_branch: Sequence[int]) -> Non
                 stance_ik(robot, gait.paper_trunk(t)[0], feet, knee_branch)
             except UnreachableError as exc:
                 where = f"with the trunk on the paper's line at t = {t:g} s (phase {phase.index})"
-                raise UnreachableError(f"{exc}, {where}", leg=exc.leg) from None
+                raise UnreachableError(f"{exc}, {where}", leg=exc.leg, time_s=t) from None
 
 
 def _swing(robot: Robot, gait: Gait, phase: Phase, t: np.ndarray, knee_branch: Sequence[int],
