@@ -226,8 +226,9 @@ def test_the_solver_is_built_once_per_option_set(solved):
 
 def test_rows_moved_in_tighten_only_the_named_family_and_the_warm_solve_keeps_the_new_limit(solved):
     """`with_rows_moved_in`: the joint-limit rows' bounds move in by the amount (rad, through each row's
-    scale), every other row stays, and a warm re-solve holds the tightened rows: the hips and knees then keep
-    that far inside their limits at every constraint point between the nodes."""
+    scale), every other row stays, the node variables the same limits bound move in too, and a warm re-solve
+    holds the tightened rows: the hips and knees then keep that far inside their limits at every constraint
+    point between the nodes."""
     ocp, result = solved
     amount = 2e-3
     moved = ocp.with_rows_moved_in({"joint_limits": amount})
@@ -242,6 +243,11 @@ def test_rows_moved_in_tighten_only_the_named_family_and_the_warm_solve_keeps_th
     assert changed.any()
     np.testing.assert_array_equal(moved.lbg[~changed], ocp.lbg[~changed])
     np.testing.assert_array_equal(moved.ubg[~changed], ocp.ubg[~changed])
+    same = ocp.with_rows_moved_in({})  # the node bounds recomputed from unmoved boxes are the built ones
+    np.testing.assert_array_equal(same.lbx, ocp.lbx)
+    np.testing.assert_array_equal(same.ubx, ocp.ubx)
+    nodes = np.isfinite(ocp.ubx) & (moved.ubx != ocp.ubx)  # the node variables the joint limits bound, moved too
+    assert nodes.any() and np.all(moved.ubx[nodes] < ocp.ubx[nodes]) and np.all(moved.lbx <= moved.ubx)
     again = moved.solve(warm=result)
     assert again.success
     for block, value in zip(ocp.blocks, ocp.block_values(again.x)):

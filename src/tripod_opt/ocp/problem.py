@@ -45,6 +45,7 @@ from tripod_opt.ocp.bridge import PinocchioBridge
 from tripod_opt.ocp.channels import SWING_SCALE, TRUNK_SCALE, Channel, ChannelId, sparse_dm
 from tripod_opt.ocp.constraints import (
     CATALOGUE,
+    Box,
     ConstraintBlock,
     ConstraintFamily,
     build_families,
@@ -353,21 +354,22 @@ class GaitOcp:
 
     # --- step 1: variables -----------------------------------------------------------------
 
-    def _channel_bounds(self, spec: ChannelSpec) -> tuple[np.ndarray, np.ndarray]:
+    def _channel_bounds(self, spec: ChannelSpec, boxes: list[Box] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Node bounds of a channel from the boxes of the enabled families on its coordinates (± inf elsewhere)."""
         nz = spec.rows.stop - spec.rows.start
         nodes = spec.grid.node_times
         bounds = {"q": [np.full((nz, nodes.size), -np.inf), np.full((nz, nodes.size), np.inf)],
                   "v": [np.full((nz, nodes.size), -np.inf), np.full((nz, nodes.size), np.inf)]}
         present = set()
-        for family in self.enabled:
-            for box in family.boxes():
-                for k, coord in enumerate(box.coords):
-                    if spec.rows.start <= coord < spec.rows.stop:
-                        lo, hi = box.bounds_at(nodes, k)
-                        bounds[box.quantity][0][coord - spec.rows.start] = lo
-                        bounds[box.quantity][1][coord - spec.rows.start] = hi
-                        present.add(box.quantity)
+        if boxes is None:
+            boxes = [box for family in self.enabled for box in family.boxes()]
+        for box in boxes:
+            for k, coord in enumerate(box.coords):
+                if spec.rows.start <= coord < spec.rows.stop:
+                    lo, hi = box.bounds_at(nodes, k)
+                    bounds[box.quantity][0][coord - spec.rows.start] = lo
+                    bounds[box.quantity][1][coord - spec.rows.start] = hi
+                    present.add(box.quantity)
         return spec.grid.node_bounds(tuple(bounds["q"]) if "q" in present else None,
                                      tuple(bounds["v"]) if "v" in present else None, nz)
 
@@ -635,6 +637,19 @@ class GaitOcp:
             step = amount / block.scale
             other.lbg[rows] = np.where(np.isfinite(self.lbg[rows]), self.lbg[rows] + step, self.lbg[rows])
             other.ubg[rows] = np.where(np.isfinite(self.ubg[rows]), self.ubg[rows] - step, self.ubg[rows])
+        # the same families bound the channels' node variables (at the exact limit): move those too, or a limit
+        # crossed just beside a node would stay crossed
+        boxes = [dataclasses.replace(box, lower=tuple(v + amounts.get(f.name, 0.0) for v in box.lower),
+                                     upper=tuple(v - amounts.get(f.name, 0.0) for v in box.upper))
+                 for f in self.enabled for box in f.boxes()]
+        other.lbx, other.ubx = self.lbx.copy(), self.ubx.copy()
+        specs, start = self._channel_specs(), 0
+        for cid, channel in self.channels.items():  # the channels are the first variables, in this order
+            lo, hi = self._channel_bounds(specs[cid], boxes)
+            stop = start + lo.size
+            other.lbx[start:stop] = (lo / channel.scale[:, None]).ravel(order="F")
+            other.ubx[start:stop] = (hi / channel.scale[:, None]).ravel(order="F")
+            start = stop
         return other
 
     # --- solving ----------------------------------------------------------------------------
