@@ -625,9 +625,10 @@ class GaitOcp:
         return other
 
     def with_rows_moved_in(self, amounts: dict[str, float]) -> GaitOcp:
-        """A copy whose row bounds of the named families are moved inwards by `amounts[family]` (in the
-        family's unit; for families whose rows bound the physical value itself: joint, velocity and torque
-        limits, the trunk box). Bounds only: the same NLP and solvers, so a warm start re-solves it at once."""
+        """A copy whose bounds of the named families are moved inwards by `amounts[family]` (in the family's
+        unit; for families whose rows bound the physical value itself: joint, velocity and torque limits, the
+        trunk box): their rows at the points and the node variables they bound. Bounds only: the same NLP and
+        solvers, so a warm start re-solves it at once."""
         other = copy.copy(self)
         other.lbg, other.ubg = self.lbg.copy(), self.ubg.copy()
         for block, rows in zip(self.blocks, self.block_rows):
