@@ -190,3 +190,18 @@ def test_elastic_diagnosis_runs_on_the_fatrop_route():
     diagnosis = diagnose(ocp, progress=lambda _m: None)
     assert {s.family for s in diagnosis.shortfalls} == {"reach"}
     assert sorted(s.phase for s in diagnosis.shortfalls) == [0, 1, 2]
+
+
+def test_a_copy_with_moved_bounds_is_solved_with_them(every_term):
+    """The stage-wise NLP is built once per problem; the bounds of the copy being solved (a limit re-solve moves
+    them, `GaitOcp.with_rows_moved_in`) must reach fatrop, not the built problem's."""
+    ocp, stagewise = every_term
+    moved = ocp.with_rows_moved_in({"joint_limits": 1e-3})
+    lbx, ubx, lbg, ubg = stagewise.bounds(moved)
+    lay = stagewise.layout
+    np.testing.assert_array_equal(lbg[lay.row_index], moved.lbg)
+    np.testing.assert_array_equal(ubg[lay.row_index], moved.ubg)
+    np.testing.assert_array_equal(ubx[lay.home], moved.ubx)
+    assert not np.array_equal(ubg, stagewise.ubg) and not np.array_equal(ubx, stagewise.ubx)
+    carry = _carry_rows(stagewise)
+    assert np.all(lbg[carry] == 0.0) and np.all(ubg[carry] == 0.0)

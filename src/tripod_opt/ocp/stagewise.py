@@ -295,7 +295,7 @@ class StagewiseNlp:
                 rows[r] = expr
             for p, col in zip(points, out[mine.size:]):
                 z_cols[p] = col
-        g_w, lbg, ubg = [], [], []
+        g_w = []
         for s in range(n_s):
             if s + 1 < n_s:
                 nxt, gap = self._states[s + 1], np.asarray(self._gap[s], dtype=np.int64)
@@ -303,20 +303,14 @@ class StagewiseNlp:
                 carry = iter(ca.vertsplit(w[lay.copies[carried, s + 1].tolist()] - w[lay.copies[carried, s].tolist()])
                              if carried.size else [])
                 g_w += [rows[r] if r >= 0 else next(carry) for r in gap]
-                lbg.append(np.where(gap >= 0, ocp.lbg[gap], 0.0))
-                ubg.append(np.where(gap >= 0, ocp.ubg[gap], 0.0))
             mine = np.flatnonzero((lay.row_stage == s) & ~lay.closing)
             g_w += [rows[r] for r in mine]
-            lbg.append(ocp.lbg[mine])
-            ubg.append(ocp.ubg[mine])
         self.g = ca.vertcat(*g_w)
-        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
         self.f = ca.substitute(ocp.f, x, w[lay.home.tolist()])
-        self.lbx, self.ubx = np.full(n_w, -np.inf), np.full(n_w, np.inf)
-        self.lbx[lay.home], self.ubx[lay.home] = ocp.lbx, ocp.ubx
         zexpr = ca.hcat(z_cols)
         self.nlp = LiftedNlp(w, Lift(zexpr, lift.u, lift.tau, lift.phases), self.f, self.g, ocp.p,
                              ocp.bridge.point_model(), ocp.bridge.stats)
+        self.lbx, self.ubx, self.lbg, self.ubg = self.bounds(ocp)  # the built problem's (tests read them)
         self._check_structure()
 
     def to_stagewise(self, x: np.ndarray) -> np.ndarray:
@@ -363,9 +357,22 @@ class StagewiseNlp:
         }
         return ca.nlpsol("gait_ocp_stagewise", "fatrop", functions["fg"], solver_options), functions
 
-    def solve(self, solver, p: np.ndarray, x0: np.ndarray) -> dict:
+    def bounds(self, ocp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(lbx, ubx, lbg, ubg) of the stage-wise NLP from `ocp`'s: the built problem's, or those of a copy
+        that moved some (`GaitOcp.with_rows_moved_in`). Copies of a variable are free; the rows that carry a
+        copy to the next stage are equalities (= 0)."""
+        lay = self.layout
+        lbx, ubx = np.full(self.nlp.n_x, -np.inf), np.full(self.nlp.n_x, np.inf)
+        lbx[lay.home], ubx[lay.home] = ocp.lbx, ocp.ubx
+        lbg, ubg = np.zeros(self.nlp.n_g), np.zeros(self.nlp.n_g)
+        lbg[lay.row_index], ubg[lay.row_index] = ocp.lbg, ocp.ubg
+        return lbx, ubx, lbg, ubg
+
+    def solve(self, solver, ocp, x0: np.ndarray) -> dict:
+        """fatrop from x0 (original order) with `ocp`'s parameters and bounds; the result in original order."""
+        lbx, ubx, lbg, ubg = self.bounds(ocp)
         start = time.perf_counter()
-        sol = solver(x0=self.to_stagewise(x0), lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=p)
+        sol = solver(x0=self.to_stagewise(x0), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, p=ocp.p0)
         elapsed = time.perf_counter() - start
         stats = solver.stats()
         w = np.array(sol["x"]).ravel()
@@ -590,7 +597,7 @@ def solve_stagewise(ocp, warm=None):
             raise ValueError("warm start: the previous solution has another NLP shape")
         x0 = warm.x
     ocp.bridge.stats.reset()
-    out = stagewise.solve(solver, ocp.p0, x0)
+    out = stagewise.solve(solver, ocp, x0)
     stats = out["stats"]
     success = bool(stats.get("success", False))
     status = "Solve_Succeeded" if success else f"fatrop_{stats.get('return_status', 'unknown')}"
