@@ -294,20 +294,16 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         entry["failure"] = failure_entry(ocp, result)
         log.error(entry["failure"]["text"])
         return OptimalRun(entry, None, None, None, result)
-    traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
-    analysis = analyse_gait(prep.robot, "optimal", traj)
-    entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
     result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
-    if resolves:
-        entry["limit_resolves"] = resolves
-        entry["cost_terms"] = result.cost_terms
-        entry["constraint_point_violation"] = result.worst_violation
-        traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
-        analysis = analyse_gait(prep.robot, "optimal", traj)
-        entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
+    if resolves:  # the optimum is the last re-solve's
+        entry.update(limit_resolves=resolves, cost_terms=result.cost_terms,
+                     constraint_point_violation=result.worst_violation)
+    traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
+    analysis = analyse_gait(prep.robot, "optimal", traj)
+    entry.update(gait_summary(prep.gait, analysis, entry["solver"]))
     entry["verification"] = verification_summary(verification.checks)
     entry["limits"] = limits_summary(verification)
     if verification.broken:
