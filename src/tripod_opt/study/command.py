@@ -12,11 +12,11 @@ import sys
 from pathlib import Path
 
 from tripod_opt.config import ConfigError
+from tripod_opt.experiment import EXIT_INTERRUPTED
 from tripod_opt.study.report import write_study_outputs
 from tripod_opt.study.runner import run_sweep
 from tripod_opt.study.spec import MAX_LOCAL_WORKERS, load_study
 
-EXIT_INTERRUPTED = 130  # the shell's status for a command ended by SIGINT
 EXIT_NO_CLUSTER = 3  # the scheduler given did not answer: nothing ran
 
 
