@@ -40,6 +40,15 @@ class CostRows:
     starts: list = field(default_factory=list)
 
 
+def _above_abs(rows: CostRows, bound, value, scale: float) -> None:
+    """Epigraph rows bound ≥ |value| (elementwise; a scalar bound serves every entry) as bound ∓ value ≥ 0, in
+    units of `scale`."""
+    rows.expr.append(ca.vec(ca.vertcat(bound - value, bound + value)) / scale)
+    n = 2 * int(value.numel())
+    rows.lower.append(np.zeros(n))
+    rows.upper.append(np.full(n, np.inf))
+
+
 class CostTerm:
     """One named term of the objective; `build` returns its physical value (MX) and adds what it needs."""
 
@@ -76,14 +85,11 @@ class Energy(CostTerm):
 
     def build(self, pts, quadrature, add_variable, rows):
         power = pts.tau * pts.v[3:, :]
-        n = int(power.numel())
         # no bound s ≥ 0: the rows imply it, and with it three constraints would be active wherever the power is
         # zero (degenerate; τ² + energy took 558 iterations with it, 457 without)
         scaled = add_variable("energy_power", power.shape, -np.inf, np.inf, 0.0)
         s = scaled * POWER_SCALE_W
-        rows.expr.append(ca.vec(ca.vertcat(s - power, s + power)) / POWER_SCALE_W)
-        rows.lower.append(np.zeros(2 * n))
-        rows.upper.append(np.full(2 * n, np.inf))
+        _above_abs(rows, s, power, POWER_SCALE_W)
         rows.starts.append((scaled, ca.fabs(power) / POWER_SCALE_W))
         return _integral(s, quadrature)
 
@@ -107,11 +113,7 @@ class PeakTau(CostTerm):
 
     def build(self, pts, quadrature, add_variable, rows):
         peak = add_variable("peak_tau", (1, 1), 0.0, np.inf, self.start_Nm / PEAK_SCALE_NM) * PEAK_SCALE_NM
-        tau = pts.tau
-        rows.expr.append(ca.vec(ca.vertcat(peak - tau, peak + tau)) / PEAK_SCALE_NM)
-        n = 2 * int(tau.numel())
-        rows.lower.append(np.zeros(n))
-        rows.upper.append(np.full(n, np.inf))
+        _above_abs(rows, peak, pts.tau, PEAK_SCALE_NM)
         return peak
 
 
