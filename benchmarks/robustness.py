@@ -102,16 +102,12 @@ CASES: tuple[Case, ...] = (
 QUIET = {"output": {"simulate": False, "animation": False}, "ocp": {"ipopt": {"print_level": 0}}}
 
 
-def _merge(base: dict, over: Mapping) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in over.items():
-        out[key] = _merge(out.get(key, {}), value) if isinstance(value, Mapping) else copy.deepcopy(value)
-    return out
-
-
 def case_table(case: Case) -> dict:
-    """The case's config as a TOML table: the base file, the case's overrides, quiet outputs."""
-    return _merge(_merge(tomllib.loads(BASE_TOML.read_text()), case.overrides), QUIET)
+    """The case's config as a TOML table: the base file, the case's overrides, quiet outputs (merged as a study
+    merges its base config; copied, so that parsing never touches the case's own tables)."""
+    from tripod_opt.study.spec import merge_tables
+
+    return copy.deepcopy(merge_tables(merge_tables(tomllib.loads(BASE_TOML.read_text()), dict(case.overrides)), QUIET))
 
 
 @dataclass(frozen=True)

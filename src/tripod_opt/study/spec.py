@@ -166,11 +166,12 @@ def point_config(table: dict, source: str) -> Config:
 # --- the study file ------------------------------------------------------------------------------
 
 
-def _merge(into: dict, over: dict) -> dict:
+def merge_tables(into: dict, over: dict) -> dict:
     """Tables merged key by key (`over` wins); arrays and values are replaced whole."""
     out = dict(into)
     for key, value in over.items():
-        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+        both = isinstance(value, dict) and isinstance(out.get(key), dict)
+        out[key] = merge_tables(out[key], value) if both else value
     return out
 
 
@@ -187,7 +188,7 @@ def _base_table(base_file: str, overrides: dict, source: Path) -> dict:
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("study.base", f"{origin}: not valid TOML ({exc})") from None
     try:
-        cfg = parse_config(_merge(base, overrides), source=str(origin))
+        cfg = parse_config(merge_tables(base, overrides), source=str(origin))
     except ConfigError as exc:
         raise ConfigError(f"base.{exc.field}", exc.reason) from None
     table = config_table(cfg)
