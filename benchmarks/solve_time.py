@@ -7,8 +7,9 @@ Prints, in one run, for `experiments/optimal_gait.toml` (N = its `ocp.nodes_per_
 
 1. the default grid from cold (the baseline as initial guess): solver build time (the NLP, then
    IPOPT's nlpsol), IPOPT solve time (median of 5, wall and CPU), iterations and ∫Στ² dt, on the
-   lifted route (the default) and on the reference route (CasADi differentiating the whole MX graph,
-   the route of the earlier releases), and whether their ∫Στ² agree within 0.1 %;
+   lifted route (the default), with the other `ocp.limit_rows` setting, and on the reference route
+   (CasADi differentiating the whole MX graph, the route of the earlier releases), and whether their
+   ∫Στ² agree within 0.1 %;
 2. a warm-started re-solve after the ZMP margin changes from 5 mm to 6 mm (the same built solver, the
    margin is an NLP parameter; primal and dual start from the 5 mm solution), against a cold solve at 6 mm;
 3. the stage-wise route for fatrop (median of 5, as IPOPT's), beside IPOPT (or why it could not run), with its
@@ -72,8 +73,11 @@ def quiet_stdout():
             os.close(saved)
 
 
-def with_options(cfg: Config, n: int | None = None, route: str | None = None) -> Config:
+def with_options(cfg: Config, n: int | None = None, route: str | None = None,
+                 limit_rows: str | None = None) -> Config:
     cfg = replace_section(cfg, "ocp", ipopt={**cfg.ocp.ipopt, "print_level": 0})
+    if limit_rows is not None:
+        cfg = replace_section(cfg, "ocp", limit_rows=limit_rows)
     if n is not None:
         cfg = replace_section(cfg, "ocp", nodes_per_phase=n)
     if route is not None:
@@ -149,14 +153,20 @@ def default_grid(robot: Robot, cfg: Config, repeats: int) -> tuple[Built, OcpRes
     print(HEADER)
     lifted = build(robot, cfg)
     last, wall, cpu = repeated(lifted.ocp.solve, repeats)
-    print(line("lifted route (default)", lifted.total_s, wall, cpu, last.result))
+    print(line(f"lifted route (default, {cfg.ocp.limit_rows})", lifted.total_s, wall, cpu, last.result))
+    other = "all" if cfg.ocp.limit_rows == "screened" else "screened"
+    rows = build(robot, with_options(cfg, limit_rows=other))
+    rows_last, rows_wall, rows_cpu = repeated(rows.ocp.solve, repeats)
+    print(line(f"lifted route, limit_rows = \"{other}\"", rows.total_s, rows_wall, rows_cpu, rows_last.result))
     reference = build(robot, with_options(cfg, route="reference"))
     ref = timed(reference.ocp.solve)
     print(line("reference route (MX through bridge)", reference.total_s, ref.wall_s, ref.cpu_s, ref.result))
     agree = rel(tau_sq(last.result), tau_sq(ref.result))
     ocp = lifted.ocp
-    print(f"   {ocp.x.numel()} variables, {ocp.g.numel()} constraints, {ocp.grid.size} constraint points; lifted "
-          f"build = NLP {lifted.nlp_s:.2f} s + nlpsol {lifted.solver_s:.2f} s")
+    print(f"   {ocp.x.numel()} variables, {ocp.g.numel()} constraints ({rows.ocp.g.numel()} with limit_rows = "
+          f"\"{other}\"), {ocp.grid.size} constraint points; lifted build = NLP {lifted.nlp_s:.2f} s + nlpsol "
+          f"{lifted.solver_s:.2f} s; ∫Στ² {cfg.ocp.limit_rows} vs {other} rel. diff "
+          f"{rel(tau_sq(last.result), tau_sq(rows_last.result)):.1e}")
     print(f"   cold solve {wall:.3f} s ≤ {COLD_TARGET_S:g} s: {verdict(wall <= COLD_TARGET_S)}; build "
           f"{lifted.total_s:.2f} s ≤ {BUILD_TARGET_S:g} s: {verdict(lifted.total_s <= BUILD_TARGET_S)}; ∫Στ² lifted vs "
           f"reference rel. diff {agree:.1e} ≤ {AGREE_REL:g}: {verdict(agree <= AGREE_REL)}; reference / lifted "

@@ -31,9 +31,12 @@ QUIET = {"print_level": 0}
 
 def config(nodes: int = 3, trunk: str = "paper", constraints: dict | None = None, margin: float = 0.0,
            phases: list[dict] | None = None, ipopt: dict | None = None, scheme: str = "hermite_simpson",
-           weights: dict | None = None, points: int = 4):
+           weights: dict | None = None, points: int = 4, limit_rows: str = "all"):
+    """The test problems' config. `limit_rows` defaults to "all" (the package's default is "screened"): these
+    problems test every family's rows, the velocity and torque limits' too."""
     table = {
         "ocp": {"nodes_per_phase": nodes, "scheme": scheme, "points_per_interval": points, "trunk": {"mode": trunk},
+                "limit_rows": limit_rows,
                 "constraints": constraints or {}, "weights": weights or {}, "ipopt": {**QUIET, **(ipopt or {})}},
         "stability": {"zmp_margin_m": margin},
     }

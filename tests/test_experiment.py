@@ -11,6 +11,7 @@ import pytest
 from tripod_opt import cli
 from tripod_opt.config import parse_config
 from tripod_opt.experiment import EXIT_LIMIT_BROKEN, prepare
+from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache
 from tripod_opt.ocp.problem import GaitOcp
 
@@ -50,7 +51,7 @@ print_level = 0
 
 # a large grid's build takes minutes: every stage logs when it is done, so the log shows it moving
 BUILD_STAGES = ["initial guess", "4 channels", "the motion and the forces at the points",
-                "34 row blocks of 10 families", "objective", "lifted route: the point vectors' affine map z = Bx + b",
+                "27 row blocks of 8 families", "objective", "lifted route: the point vectors' affine map z = Bx + b",
                 "lifted route: the stance IK functions", "lifted route: f, g and their first derivatives",
                 "lifted route: the Lagrangian's second derivatives in the point variables",
                 "lifted route: the plan of ∂g/∂x", "lifted route: the plan of ∇²L",
@@ -146,3 +147,25 @@ def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler():
     assert seen == [0, 1, 2]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert ocp.solve(progress=seen.append).success
+
+
+def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
+    """`ocp.limit_rows = "screened"` (the default) leaves the velocity and torque rows out of the NLP. With the
+    URDF's joint speed limit cut from 10.47 to 1.5 rad/s the screened optimum crosses it (its swings reach about
+    2.9 rad/s); the run must notice, rebuild the NLP with the velocity rows, and end with the limit held."""
+    urdf = (DEFAULT_URDF.read_text()).replace('velocity="10.47"', 'velocity="1.5"')
+    assert urdf.count('velocity="1.5"') == 6
+    (tmp_path / "slow.urdf").write_text(urdf)
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false')
+                    .replace("[gait]", '[robot]\nurdf = "slow.urdf"\n\n[gait]'))
+    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) in (0, EXIT_LIMIT_BROKEN)
+    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    assert optimal["solver"]["screened"] == ["velocity_limits", "torque_limits"]
+    record = optimal["unscreened"]
+    assert record["crossed"]["velocity_limits"] > 0 and record["status"] == "Solve_Succeeded"
+    velocity = [c for c in optimal["limits"]["checks"] if c["limit"] == "velocity_limits"]
+    assert {c["grid"] for c in velocity} == {"fine", "output"}
+    assert not any("velocity_limits" in broken for broken in optimal["limits"]["broken"])
+    log = (tmp_path / "small" / "run.log").read_text()
+    assert "screened limits crossed (velocity_limits by" in log

@@ -145,7 +145,10 @@ def test_carried_states_hold_the_start_state_and_the_epigraph(every_term):
 
 
 def test_fatrop_reaches_ipopts_optimum():
-    cfg = config(nodes=3, trunk="free", margin=0.005, phases=transfer_schedule())
+    """On the package's default NLP (screened limit rows). Which of the NLP's two families of optima a solver
+    reaches from the baseline depends on its barrier path: with every limit row at N = 3 IPOPT's monotone barrier
+    lands in the lower one (∫Στ² 1.687e-3), fatrop and IPOPT's adaptive barrier in the upper (1.774e-3)."""
+    cfg = config(nodes=3, trunk="free", margin=0.005, phases=transfer_schedule(), limit_rows="screened")
     gait = build_gait(cfg.gait)
     ipopt = GaitOcp(ROBOT, gait, cfg).solve()
     fatrop = GaitOcp(ROBOT, gait, _route(cfg, "fatrop")).solve()

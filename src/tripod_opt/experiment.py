@@ -215,6 +215,43 @@ def _shortfalls(verification: Verification) -> dict[str, float]:
     return out
 
 
+@dataclass(frozen=True)
+class Unscreened:
+    """The optimum after `unscreen`: the problem it solves, its config, the result and its verification."""
+
+    ocp: GaitOcp
+    cfg: Config
+    result: OcpResult
+    verification: Verification
+    record: dict | None  # for summary.json: None when nothing screened was crossed
+
+
+def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
+             log: Log) -> Unscreened:
+    """When a screened family (`ocp.limit_rows = "screened"`: velocity, torque limits out of the NLP) is crossed
+    by the optimum, rebuild the NLP with all its rows and solve it from the screened optimum's motion.
+
+    Screening is a bet that these limits do not bind; this is where a lost bet is paid, with one more build and
+    solve. A solve that fails keeps the screened optimum, whose crossed limits are then reported (exit 4)."""
+    crossed = {c.limit: c.excess for c in verification.broken if c.limit in ocp.screened and c.excess > 0}
+    if not crossed:
+        return Unscreened(ocp, cfg, result, verification, None)
+    log(f"screened limits crossed ({', '.join(f'{k} by {v:.3g}' for k, v in crossed.items())}, SI): rebuilding the "
+        "NLP with their rows at every constraint point and solving it from the screened optimum")
+    full_cfg = replace_section(cfg, "ocp", limit_rows="all")
+    full = GaitOcp(prep.robot, prep.gait, full_cfg, start=("screened optimum", functools.partial(ocp.trajectory,
+                                                                                               result.x)),
+                   progress=log)
+    full.build_solver(hooked=True)
+    again = full.solve(progress=iteration_lines(log))
+    record = {"crossed": crossed, "status": again.status, "iterations": again.iterations,
+              "solve_time_s": again.solve_time_s}
+    if not again.success:
+        log.error(f"the solve with all limit rows ended with {again.status}; keeping the screened optimum")
+        return Unscreened(ocp, cfg, result, verification, record)
+    return Unscreened(full, full_cfg, again, verify_limits(full, again.x, cfg.output.dt_s, refine=10), record)
+
+
 def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
                    log: Log) -> tuple[OcpResult, Verification, list[dict]]:
     """Re-solve while a limit breaks between the constraint points (`ocp.limit_resolves` times at most).
@@ -297,10 +334,17 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
+    if ocp.screened:
+        entry["solver"]["screened"] = list(ocp.screened)
+        after = unscreen(prep, ocp, cfg, result, verification, log)
+        if after.record is not None:
+            ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification
+            entry["unscreened"] = after.record
     result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
-    if resolves:  # the optimum is the last re-solve's
-        entry.update(limit_resolves=resolves, cost_terms=result.cost_terms,
-                     constraint_point_violation=result.worst_violation)
+    if resolves or "unscreened" in entry:  # the optimum is the last solve's
+        entry.update(cost_terms=result.cost_terms, constraint_point_violation=result.worst_violation)
+    if resolves:
+        entry["limit_resolves"] = resolves
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))

@@ -117,11 +117,17 @@ def _point_zmp_margins(ocp: GaitOcp, x: np.ndarray) -> dict[int, float]:
 
 
 def elastic_config(cfg: Config, ipopt: dict | None = None) -> Config:
-    """`cfg` for the elastic solve: IPOPT's options with at least the default iteration limit, then `ipopt`."""
-    options = dict(cfg.ocp.ipopt)
+    """`cfg` for the elastic solve: IPOPT's options with at least the default iteration limit, then `ipopt`, and
+    every limit row.
+
+    The elastic problem keeps IPOPT's adaptive barrier unless the config names one: with the monotone one (the
+    solves' default) the elastic solve of a 60 mm ZMP margin ran out of its 1000 iterations and its relaxed
+    rows named twelve row groups instead of the ZMP's."""
+    options = {"mu_strategy": "adaptive", **cfg.ocp.ipopt}
     options["max_iter"] = max(int(options.get("max_iter", 0)), DEFAULT_IPOPT["max_iter"])
     options.update(ipopt or {})
-    return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt=options))
+    # every family's rows, screened ones too (`ocp.limit_rows`): a velocity or torque limit may be the culprit
+    return dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, ipopt=options, limit_rows="all"))
 
 
 def diagnose(ocp: GaitOcp, progress=print, ipopt: dict | None = None) -> Diagnosis:

@@ -178,6 +178,9 @@ class ConstraintFamily:
     name: ClassVar[str] = ""  # its switch under [ocp.constraints]
     unit: ClassVar[str] = ""  # unit of its rows' values (and of the verification's violations)
     hard: ClassVar[bool] = False  # physics, not a requirement: the elastic diagnosis never relaxes it
+    # a limit that does not bind in practice: `ocp.limit_rows = "screened"` leaves its point rows out of the NLP
+    # (its node bounds stay) and the verification after the solve decides whether they were needed
+    screenable: ClassVar[bool] = False
     # fields that may hold a CasADi symbol instead of a number: the OCP makes them NLP parameters, so a
     # study can change them without rebuilding the solver (the family's code must be symbol-safe there)
     PARAMETERS: ClassVar[tuple[str, ...]] = ()
@@ -385,6 +388,7 @@ class VelocityLimits(ConstraintFamily):
     v_max: tuple[float, ...]
 
     name: ClassVar[str] = "velocity_limits"
+    screenable: ClassVar[bool] = True
     unit: ClassVar[str] = "rad/s"
 
     @classmethod
@@ -401,6 +405,7 @@ class TorqueLimits(ConstraintFamily):
     tau_max: tuple[float, ...]
 
     name: ClassVar[str] = "torque_limits"
+    screenable: ClassVar[bool] = True
     unit: ClassVar[str] = "N·m"
 
     @classmethod

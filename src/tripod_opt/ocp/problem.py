@@ -65,7 +65,10 @@ DEFAULT_IPOPT = {
     "print_level": 5,
     "print_frequency_iter": 10,
     "sb": "yes",
-    "mu_strategy": "adaptive",
+    # monotone (Fiacco–McCormick) barrier: from the baseline it takes as many iterations as the adaptive one, each
+    # cheaper (no quality-function search, one factorisation), and it reaches the optimum the full-row NLP reaches
+    # (docs/optimisation.md, "Screened limit rows")
+    "mu_strategy": "monotone",
 }
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 # IPOPT's own verdict that the rows cannot all hold (locally): the only statuses the elastic diagnosis is for
@@ -151,6 +154,7 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
     "warm_start_slack_bound_frac": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
     "mu_init": 1e-6,
+    "mu_strategy": "adaptive",  # from a nearby optimum: 10 iterations after a 1 mm margin change, 19 monotone
 }
 
 
@@ -311,7 +315,11 @@ class GaitOcp:
         self.transcription = Transcription(Scheme(cfg.ocp.scheme), cfg.ocp.nodes_per_phase,
                                            cfg.ocp.points_per_interval)
         self.families = build_families(cfg, robot, gait, catalogue)  # numbers: what the verification checks
-        self.enabled = tuple(self._parametrised(f) for f in self.families if is_enabled(cfg, f))
+        # switched-on families left out of the NLP, checked after the solve only (`ocp.limit_rows = "screened"`)
+        self.screened = tuple(f.name for f in self.families
+                              if is_enabled(cfg, f) and f.screenable and cfg.ocp.limit_rows == "screened")
+        self.enabled = tuple(self._parametrised(f) for f in self.families
+                             if is_enabled(cfg, f) and f.name not in self.screened)
         self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.grid = self.transcription.points(gait)
@@ -323,7 +331,8 @@ class GaitOcp:
         self.points = self._add_auxiliaries(variables, self._add_points(variables))
         stage("the motion and the forces at the points")
         self.blocks = self._add_constraints(variables, rows)
-        stage(f"{len(self.blocks)} row blocks of {len(self.enabled)} families")
+        stage(f"{len(self.blocks)} row blocks of {len(self.enabled)} families"
+              + (f" ({', '.join(self.screened)} screened out: checked after the solve)" if self.screened else ""))
         objective = self._add_objective(variables, rows)
         stage("objective")
         self._finish(variables, rows, objective, stage)
@@ -655,16 +664,18 @@ class GaitOcp:
 
     # --- solving ----------------------------------------------------------------------------
 
-    def ipopt_options(self) -> dict:
+    def ipopt_options(self, warm: bool = False) -> dict:
+        """The package's IPOPT defaults, then the warm-start ones (`warm`), then the config's `[ocp.ipopt]`."""
         opts = dict(DEFAULT_IPOPT)
         if self.cfg.ocp.hessian == "limited-memory":
             opts["hessian_approximation"] = "limited-memory"
+        if warm:
+            opts.update(WARM_START_IPOPT)
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
     def _options(self, warm: bool) -> dict:
-        options = self.ipopt_options()
-        return {**WARM_START_IPOPT, **options} if warm else options
+        return self.ipopt_options(warm)
 
     def build_solver(self, warm: bool = False, hooked: bool = False) -> float:
         """Build the IPOPT solver that `solve` (with a warm start, or with a progress hook) will use, once;
