@@ -45,9 +45,10 @@ import numpy as np
 from tripod_opt.ocp.lifted import N_T, N_U, N_Z, Lift, LiftedNlp, NlpCallback
 
 # The barrier parameter's path decides which local optimum fatrop reaches from the baseline and how fast. With
-# mu_init 1e-3 and mu_superlinear_decrease_power 1.2 it reaches IPOPT's at N = 3, 10 and 20 in 29, 44 and 50
-# iterations (with fatrop's default power 1.5: 65, 52 and 85); mu_init 1e-1, or 1e-2 at N = 20, or the power 1.3
-# at N = 20, land in other optima. tolerance: IPOPT's tol.
+# mu_init 1e-3 and mu_superlinear_decrease_power 1.2 it reached IPOPT's (every limit row) at N = 3, 10 and 20 in
+# 29, 44 and 50 iterations (with fatrop's default power 1.5: 65, 52 and 85); mu_init 1e-1, or 1e-2 at N = 20, or
+# the power 1.3 at N = 20, land in other optima. With the screened rows (the default) N = 10 takes 37. tolerance:
+# IPOPT's tol.
 FATROP_DEFAULTS = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2, "tolerance": 1e-8, "max_iter": 1000,
                    "print_level": 0}
 
