@@ -66,3 +66,12 @@ def test_the_elastic_solve_is_not_capped_by_the_run_s_iteration_limit():
     cfg = parse_config({"ocp": {"ipopt": {"max_iter": 5, "tol": 1e-7}}})
     options = elastic_config(cfg).ocp.ipopt
     assert options["max_iter"] >= 1000 and options["tol"] == 1e-7
+
+
+def test_the_elastic_solve_has_every_limit_row_and_the_adaptive_barrier_unless_configured():
+    """A screened velocity or torque limit may be the conflict, so the elastic problem has all rows; the monotone
+    barrier of the solves ran the elastic solve of a 60 mm margin into its iteration limit (docs/optimisation.md)."""
+    elastic = elastic_config(parse_config({}))
+    assert elastic.ocp.limit_rows == "all" and elastic.ocp.ipopt["mu_strategy"] == "adaptive"
+    chosen = elastic_config(parse_config({"ocp": {"ipopt": {"mu_strategy": "monotone"}}}))
+    assert chosen.ocp.ipopt["mu_strategy"] == "monotone"

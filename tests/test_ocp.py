@@ -8,6 +8,7 @@ import pytest
 from problems import ROBOT, TRUNK, build, point_forces, point_trajectory, transfer_schedule
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
+from tripod_opt.checks.verify import verify_limits
 from tripod_opt.model.kinematics import foot_rates_core
 from tripod_opt.model.robot import BASE_DOF, joint_rows
 from tripod_opt.motion.baseline import baseline_trajectory
@@ -253,3 +254,29 @@ def test_rows_moved_in_tighten_only_the_named_family_and_the_warm_solve_keeps_th
     for block, value in zip(ocp.blocks, ocp.block_values(again.x)):
         if block.family == "joint_limits":
             assert np.all(block.excess(value) <= -amount + 1e-7)  # inside by the amount, to IPOPT's tolerance
+
+
+SCREENABLE = {"velocity_limits", "torque_limits"}
+
+
+def test_screened_limit_rows_leave_exactly_those_families_out_and_are_still_verified():
+    """`ocp.limit_rows = "screened"`: the same variables; the velocity and torque families' rows and node bounds
+    absent and nothing else; their limits still checked on both grids after the solve, and held here."""
+    kwargs = {"nodes": 3, "trunk": "free", "margin": MARGIN_M, "phases": transfer_schedule()}
+    full, screened = build(**kwargs, limit_rows="all"), build(**kwargs, limit_rows="screened")
+    assert full.screened == () and set(screened.screened) == SCREENABLE
+    assert screened.x.numel() == full.x.numel()
+    assert not SCREENABLE & {b.family for b in screened.blocks}
+    left_out = sum(b.size for b in full.blocks if b.family in SCREENABLE)
+    assert left_out > 0 and screened.g.numel() == full.g.numel() - left_out
+    assert ([b.label for b in screened.blocks]
+            == [b.label for b in full.blocks if b.family not in SCREENABLE])
+    # the velocity boxes bounded the swing legs' node rates: those bounds are gone, no other bound moved
+    moved = (screened.lbx != full.lbx) | (screened.ubx != full.ubx)
+    assert moved.any() and np.all(np.isinf(screened.lbx[moved])) and np.all(np.isinf(screened.ubx[moved]))
+    result = screened.solve()
+    assert result.success
+    verification = verify_limits(screened, result.x, output_dt_s=0.01)
+    checked = {(c.limit, c.grid) for c in verification.limits}
+    assert {(f, g) for f in SCREENABLE for g in ("fine", "output")} <= checked
+    assert not [c for c in verification.broken if c.limit in SCREENABLE]
