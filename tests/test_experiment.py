@@ -169,3 +169,22 @@ def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
     assert not any("velocity_limits" in broken for broken in optimal["limits"]["broken"])
     log = (tmp_path / "small" / "run.log").read_text()
     assert "screened limits crossed (velocity_limits by" in log
+
+
+def test_a_screened_limit_that_cannot_hold_is_diagnosed(tmp_path):
+    """With the URDF's effort limit cut from 0.18 to 0.012 N·m (the headline optimum peaks at 27.7 mN·m) the
+    screened solve succeeds and crosses it, and IPOPT finds the problem with every row infeasible: the run ends as
+    an infeasible one does (exit 1, the elastic diagnosis naming the torque limits), not with the screened optimum.
+    (At 0.005 or 0.001 N·m IPOPT runs into its iteration limit instead: the run then keeps the screened optimum
+    and reports the crossed limit, exit 4.)"""
+    urdf = DEFAULT_URDF.read_text().replace('effort="0.18"', 'effort="0.012"')
+    assert urdf.count('effort="0.012"') == 6
+    (tmp_path / "weak.urdf").write_text(urdf)
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false')
+                    .replace("[gait]", '[robot]\nurdf = "weak.urdf"\n\n[gait]'))
+    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == 1
+    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    assert optimal["unscreened"]["crossed"]["torque_limits"] > 0
+    assert optimal["unscreened"]["status"] == "Infeasible_Problem_Detected"
+    assert "torque_limits" in {s["family"] for s in optimal["diagnosis"]["shortfalls"]}

@@ -224,6 +224,7 @@ class Unscreened:
     result: OcpResult
     verification: Verification
     record: dict | None  # for summary.json: None when nothing screened was crossed
+    infeasible: GaitOcp | None = None  # the problem with every row, when IPOPT found that it has no solution
 
 
 def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
@@ -232,7 +233,9 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
     by the optimum, rebuild the NLP with all its rows and solve it from the screened optimum's motion.
 
     Screening is a bet that these limits do not bind; this is where a lost bet is paid, with one more build and
-    solve. A solve that fails keeps the screened optimum, whose crossed limits are then reported (exit 4)."""
+    solve. When IPOPT finds the problem with every row infeasible, it is returned for the diagnosis (the limits
+    cannot hold with the rest); a solve that fails otherwise keeps the screened optimum, whose crossed limits are
+    then reported (exit 4)."""
     crossed = {c.limit: c.excess for c in verification.broken if c.limit in ocp.screened and c.excess > 0}
     if not crossed:
         return Unscreened(ocp, cfg, result, verification, None)
@@ -246,6 +249,9 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
     again = full.solve(progress=iteration_lines(log))
     record = {"crossed": crossed, "status": again.status, "iterations": again.iterations,
               "solve_time_s": again.solve_time_s}
+    if again.outcome == "infeasible":
+        log.error(f"the problem with all limit rows is infeasible ({again.status})")
+        return Unscreened(full, full_cfg, again, verification, record, infeasible=full)
     if not again.success:
         log.error(f"the solve with all limit rows ended with {again.status}; keeping the screened optimum")
         return Unscreened(ocp, cfg, result, verification, record)
@@ -285,6 +291,15 @@ def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: V
     return result, verification, rounds
 
 
+def _diagnosed(ocp: GaitOcp, result: OcpResult, entry: dict, log: Log) -> OptimalRun:
+    """The run of an OCP that IPOPT found infeasible: the elastic diagnosis, logged and in the entry."""
+    diagnosis = diagnose(ocp, progress=log)
+    text = diagnosis.text()
+    log.error(text)
+    entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
+    return OptimalRun(entry, None, None, diagnosis, result)
+
+
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
                 start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
     """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
@@ -322,11 +337,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         entry["continuation"] = continued.record
     entry["solver"]["outcome"] = result.outcome
     if result.outcome == "infeasible":
-        diagnosis = diagnose(ocp, progress=log)
-        text = diagnosis.text()
-        log.error(text)
-        entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
-        return OptimalRun(entry, None, None, diagnosis, result)
+        return _diagnosed(ocp, result, entry, log)
     if not result.success:
         entry["failure"] = failure_entry(ocp, result)
         log.error(entry["failure"]["text"])
@@ -338,8 +349,11 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         entry["solver"]["screened"] = list(ocp.screened)
         after = unscreen(prep, ocp, cfg, result, verification, log)
         if after.record is not None:
-            ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification
             entry["unscreened"] = after.record
+        if after.infeasible is not None:
+            return _diagnosed(after.infeasible, after.result, entry, log)
+        if after.record is not None:
+            ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification
     result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
     if resolves or "unscreened" in entry:  # the optimum is the last solve's
         entry.update(cost_terms=result.cost_terms, constraint_point_violation=result.worst_violation)
