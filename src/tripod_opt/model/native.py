@@ -257,8 +257,14 @@ class SecondOrderInverseDynamics(InverseDynamics):
 
     def weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray) -> np.ndarray:
         """Σ_k w_k ∇²τ_full,k (M, 33, 33): RNEA's part contracted inside the library, the contact part here."""
+        n = int(sum(self.in_dims))
+        return self.add_weighted_second_derivatives(x, w, np.zeros((x[0].shape[0], n, n)))
+
+    def add_weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """`out` += Σ_k w_k ∇²τ_full,k, in place: the blocks are added where they belong, so no (M, 33, 33)
+        array of zeros is built and summed per call (a third of this call's time)."""
         if self._handle is None:
-            return super().weighted_second_derivatives(x, w)
+            return super().add_weighted_second_derivatives(x, w, out)
         q, v, a, f = (np.ascontiguousarray(xi, dtype=np.float64) for xi in x)
         w = np.ascontiguousarray(w, dtype=np.float64)
         m_count, nv = q.shape[0], self.model.nv
@@ -268,17 +274,16 @@ class SecondOrderInverseDynamics(InverseDynamics):
         n_f = 2 * len(self.feet)
         c_qq, c_qf = np.empty((m_count, nv, nv)), np.empty((m_count, nv, n_f))
         self._call("rnea2_weighted_contact", jac, f, w, c_qq, c_qf)
-        out = np.zeros((m_count, 3 * nv + n_f, 3 * nv + n_f))
         q_, v_, a_, f_ = slice(0, nv), slice(nv, 2 * nv), slice(2 * nv, 3 * nv), slice(3 * nv, 3 * nv + n_f)
-        out[:, q_, q_] = w_qq - c_qq
-        out[:, v_, v_] = w_vv
-        out[:, q_, v_] = w_qv
-        out[:, v_, q_] = w_qv.transpose(0, 2, 1)
-        out[:, a_, q_] = w_aq
-        out[:, q_, a_] = w_aq.transpose(0, 2, 1)
-        qf = -c_qf  # τ_full = rnea − Σ Jᵀf
-        out[:, q_, f_] = qf
-        out[:, f_, q_] = qf.transpose(0, 2, 1)
+        w_qq -= c_qq
+        out[:, q_, q_] += w_qq
+        out[:, v_, v_] += w_vv
+        out[:, q_, v_] += w_qv
+        out[:, v_, q_] += w_qv.transpose(0, 2, 1)
+        out[:, a_, q_] += w_aq
+        out[:, q_, a_] += w_aq.transpose(0, 2, 1)
+        out[:, q_, f_] -= c_qf  # τ_full = rnea − Σ Jᵀf
+        out[:, f_, q_] -= c_qf.transpose(0, 2, 1)
         return out
 
     def second_derivatives(self, x: list[np.ndarray]) -> dict[tuple[int, int], np.ndarray]:

@@ -145,8 +145,12 @@ class PointModel:
 
     def weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray) -> np.ndarray:
         """(M, n, n) Σ_k w_k ∂²o_k/∂x∂x over all inputs stacked (n = Σ n_i), for weights w (M, n_out)."""
+        n = int(sum(self.in_dims))
+        return self.add_weighted_second_derivatives(x, w, np.zeros((x[0].shape[0], n, n)))
+
+    def add_weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """`out` += `weighted_second_derivatives(x, w)`, in place (the Hessian adds it to its own blocks)."""
         offsets = np.cumsum([0, *self.in_dims])
-        out = np.zeros((x[0].shape[0], offsets[-1], offsets[-1]))
         for (i, j), block in self.second_derivatives(x).items():
             out[:, offsets[i]:offsets[i + 1], offsets[j]:offsets[j + 1]] += np.einsum("mk,mkab->mab", w, block)
         return out

@@ -387,7 +387,7 @@ class LiftedNlp:
         phi_u, phi_t = grad_ut[:N_U * m].reshape(m, N_U), grad_ut[N_U * m:].reshape(m, N_T)
         j, a_z, k_z = s.jac_u, s.a_z, s.k_z
         start = time.perf_counter()
-        q = uu + self.point_model.weighted_second_derivatives(s.bridge_inputs, phi_t)
+        q = self.point_model.add_weighted_second_derivatives(s.bridge_inputs, phi_t, uu)  # uu is ours: in place
         self._timed(2, start)
         # A_zᵀ (Jᵀ Φ_TT J) A_z = Kᵀ Φ_TT K with K = J A_z: through the 9 torques, not the 33 inputs
         h = np.matmul(a_z.transpose(0, 2, 1), np.matmul(q, a_z)) + np.matmul(k_z.transpose(0, 2, 1), np.matmul(tt, k_z))
