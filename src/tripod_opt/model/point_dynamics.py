@@ -144,12 +144,16 @@ class PointModel:
         return self.values(x), self.jacobians(x)
 
     def weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray) -> np.ndarray:
-        """(M, n, n) Σ_k w_k ∂²o_k/∂x∂x over all inputs stacked (n = Σ n_i), for weights w (M, n_out)."""
+        """(M, n, n) Σ_k w_k ∂²o_k/∂x∂x over all inputs stacked (n = Σ n_i), for weights w (M, n_out), contracted
+        from `second_derivatives`' blocks (the tests compare a subclass's own route with this one)."""
         n = int(sum(self.in_dims))
-        return self.add_weighted_second_derivatives(x, w, np.zeros((x[0].shape[0], n, n)))
+        return self._add_contracted_blocks(x, w, np.zeros((x[0].shape[0], n, n)))
 
     def add_weighted_second_derivatives(self, x: list[np.ndarray], w: np.ndarray, out: np.ndarray) -> np.ndarray:
         """`out` += `weighted_second_derivatives(x, w)`, in place (the Hessian adds it to its own blocks)."""
+        return self._add_contracted_blocks(x, w, out)
+
+    def _add_contracted_blocks(self, x: list[np.ndarray], w: np.ndarray, out: np.ndarray) -> np.ndarray:
         offsets = np.cumsum([0, *self.in_dims])
         for (i, j), block in self.second_derivatives(x).items():
             out[:, offsets[i]:offsets[i + 1], offsets[j]:offsets[j + 1]] += np.einsum("mk,mkab->mab", w, block)
