@@ -224,7 +224,7 @@ class Unscreened:
     result: OcpResult
     verification: Verification
     record: dict | None  # for summary.json: None when nothing screened was crossed
-    infeasible: GaitOcp | None = None  # the problem with every row, when IPOPT found that it has no solution
+    infeasible: bool = False  # IPOPT found `ocp`, the problem with every row, infeasible: diagnose it
 
 
 def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
@@ -251,7 +251,7 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
               "solve_time_s": again.solve_time_s}
     if again.outcome == "infeasible":
         log.error(f"the problem with all limit rows is infeasible ({again.status})")
-        return Unscreened(full, full_cfg, again, verification, record, infeasible=full)
+        return Unscreened(full, full_cfg, again, verification, record, infeasible=True)
     if not again.success:
         log.error(f"the solve with all limit rows ended with {again.status}; keeping the screened optimum")
         return Unscreened(ocp, cfg, result, verification, record)
@@ -350,10 +350,9 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         after = unscreen(prep, ocp, cfg, result, verification, log)
         if after.record is not None:
             entry["unscreened"] = after.record
-        if after.infeasible is not None:
-            return _diagnosed(after.infeasible, after.result, entry, log)
-        if after.record is not None:
-            ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification
+        if after.infeasible:
+            return _diagnosed(after.ocp, after.result, entry, log)
+        ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification  # the inputs if kept
     result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
     if resolves or "unscreened" in entry:  # the optimum is the last solve's
         entry.update(cost_terms=result.cost_terms, constraint_point_violation=result.worst_violation)

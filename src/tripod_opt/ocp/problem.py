@@ -674,15 +674,12 @@ class GaitOcp:
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
-    def _options(self, warm: bool) -> dict:
-        return self.ipopt_options(warm)
-
     def build_solver(self, warm: bool = False, hooked: bool = False) -> float:
         """Build the IPOPT solver that `solve` (with a warm start, or with a progress hook) will use, once;
         returns the seconds it took (0 when it was already built)."""
         if self.cfg.ocp.route == "fatrop":
             return build_stagewise(self)
-        options = self._options(warm)
+        options = self.ipopt_options(warm)
         if (repr(sorted(options.items())), hooked) in self._solvers:
             return 0.0
         start = time.perf_counter()
@@ -720,7 +717,7 @@ class GaitOcp:
         if self.cfg.ocp.route == "fatrop":
             with _SigintDuringSolve():
                 return solve_stagewise(self, warm)
-        options = self._options(warm=warm is not None)
+        options = self.ipopt_options(warm=warm is not None)
         start_args = {"x0": self.x0}
         if warm is not None:
             if warm.x.size != self.x.numel() or warm.lam_g is None or warm.lam_g.size != self.g.numel():
