@@ -238,13 +238,14 @@ class OcpConfig:
     """The reach annulus shrunk by this at the constraint points (beyond `reach.epsilon_m`), so that it holds
     between them: without it the optimum crossed the annulus between the points by 0.3–6 µm [m]."""
     limit_rows: str = "screened"
-    """Where the velocity and torque limits enter the NLP. "all": a row per joint at every constraint point (and a
-    bound at every node). "screened": the node bounds only. These two families never bind at the package's
-    optima (peak use 28 % and 20 % of the limits in `optimal_gait`), yet their 2,886 rows are 40 % of the NLP's and
-    half its Jacobian, which makes IPOPT's factorisations twice as costly. Screened, they are checked on the fine
-    and the output grid after the solve like every limit; a crossed one rebuilds the NLP with all its rows and
-    re-solves from the screened optimum, so the result always keeps them. The solve may end in another local
-    optimum than with "all" (docs/optimisation.md, "Screened limit rows")."""
+    """Whether the velocity and torque limits enter the NLP. "all": a row per joint at every constraint point (and
+    the velocity's bounds at the nodes). "screened": neither rows nor node bounds. These two families never bind
+    at the package's optima (peak use 28 % and 15 % of the limits in `optimal_gait`), yet their 2,886 rows are 40 %
+    of the NLP's and half its Jacobian, which makes IPOPT's factorisations twice as costly. Screened, they are
+    checked on the fine and the output grid after the solve like every limit; a crossed one rebuilds the NLP with
+    all its rows and re-solves from the screened optimum, so the result always keeps them (or is diagnosed when
+    that problem is infeasible). The solve may end in another local optimum than with "all" (docs/optimisation.md,
+    "Screened limit rows")."""
     limit_buffer_rad: float = 1e-3
     """Joint position limits tightened by this at the points, for the same reason [rad]."""
     hessian: str = "exact"

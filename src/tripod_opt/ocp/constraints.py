@@ -178,8 +178,8 @@ class ConstraintFamily:
     name: ClassVar[str] = ""  # its switch under [ocp.constraints]
     unit: ClassVar[str] = ""  # unit of its rows' values (and of the verification's violations)
     hard: ClassVar[bool] = False  # physics, not a requirement: the elastic diagnosis never relaxes it
-    # a limit that does not bind in practice: `ocp.limit_rows = "screened"` leaves its point rows out of the NLP
-    # (its node bounds stay) and the verification after the solve decides whether they were needed
+    # a limit that does not bind in practice: `ocp.limit_rows = "screened"` leaves it out of the NLP (point rows
+    # and node bounds) and the verification after the solve decides whether it was needed
     screenable: ClassVar[bool] = False
     # fields that may hold a CasADi symbol instead of a number: the OCP makes them NLP parameters, so a
     # study can change them without rebuilding the solver (the family's code must be symbol-safe there)
