@@ -49,6 +49,9 @@ print_level = 0
 """
 
 
+SMALL_NO_SIMULATION = SMALL.replace('animation = false', 'animation = false\nsimulate = false')
+
+
 # a large grid's build takes minutes: every stage logs when it is done, so the log shows it moving
 BUILD_STAGES = ["initial guess", "4 channels", "the motion and the forces at the points",
                 "27 row blocks of 8 families", "objective", "lifted route: the point vectors' affine map z = Bx + b",
@@ -113,7 +116,7 @@ def test_a_margin_broken_between_the_points_is_re_solved_until_it_holds(tmp_path
     shortfall and the warm-started re-solve holds the configured 5 mm on both grids; each round is recorded.
     (Leg 3's reach, 0.01 mm past its annulus between these few points, is still reported.)"""
     path = tmp_path / "small.toml"
-    path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false'))
+    path.write_text(SMALL_NO_SIMULATION)
     cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
     optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
     rounds = optimal["limit_resolves"]
@@ -149,18 +152,24 @@ def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler():
     assert ocp.solve(progress=seen.append).success
 
 
+def _run_with_urdf_limit(tmp_path, limit: str, changed: str) -> tuple[int, dict]:
+    """The small experiment (no simulation) on a copy of the robot's URDF whose six joints have `limit` replaced by
+    `changed`: the run's exit status and the optimum's summary.json entry."""
+    urdf = DEFAULT_URDF.read_text().replace(limit, changed)
+    assert urdf.count(changed) == 6
+    (tmp_path / "changed.urdf").write_text(urdf)
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION.replace("[gait]", '[robot]\nurdf = "changed.urdf"\n\n[gait]'))
+    status = cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
+    return status, json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+
+
 def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
     """`ocp.limit_rows = "screened"` (the default) leaves the velocity and torque rows out of the NLP. With the
     URDF's joint speed limit cut from 10.47 to 1.5 rad/s the screened optimum crosses it (its swings reach about
     2.9 rad/s); the run must notice, rebuild the NLP with the velocity rows, and end with the limit held."""
-    urdf = (DEFAULT_URDF.read_text()).replace('velocity="10.47"', 'velocity="1.5"')
-    assert urdf.count('velocity="1.5"') == 6
-    (tmp_path / "slow.urdf").write_text(urdf)
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false')
-                    .replace("[gait]", '[robot]\nurdf = "slow.urdf"\n\n[gait]'))
-    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) in (0, EXIT_LIMIT_BROKEN)
-    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    status, optimal = _run_with_urdf_limit(tmp_path, 'velocity="10.47"', 'velocity="1.5"')
+    assert status in (0, EXIT_LIMIT_BROKEN)
     assert optimal["solver"]["screened"] == ["velocity_limits", "torque_limits"]
     record = optimal["unscreened"]
     assert record["crossed"]["velocity_limits"] > 0 and record["status"] == "Solve_Succeeded"
@@ -177,14 +186,8 @@ def test_a_screened_limit_that_cannot_hold_is_diagnosed(tmp_path):
     an infeasible one does (exit 1, the elastic diagnosis naming the torque limits), not with the screened optimum.
     (At 0.005 or 0.001 N·m IPOPT runs into its iteration limit instead: the run then keeps the screened optimum
     and reports the crossed limit, exit 4.)"""
-    urdf = DEFAULT_URDF.read_text().replace('effort="0.18"', 'effort="0.012"')
-    assert urdf.count('effort="0.012"') == 6
-    (tmp_path / "weak.urdf").write_text(urdf)
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL.replace('animation = false', 'animation = false\nsimulate = false')
-                    .replace("[gait]", '[robot]\nurdf = "weak.urdf"\n\n[gait]'))
-    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == 1
-    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    status, optimal = _run_with_urdf_limit(tmp_path, 'effort="0.18"', 'effort="0.012"')
+    assert status == 1
     assert optimal["unscreened"]["crossed"]["torque_limits"] > 0
     assert optimal["unscreened"]["status"] == "Infeasible_Problem_Detected"
     assert "torque_limits" in {s["family"] for s in optimal["diagnosis"]["shortfalls"]}
