@@ -22,10 +22,11 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
   more than 1e-6 in SI units on the fine or the output grid, the points
   between the optimiser's constraint points. The results are written, the
   broken limits flagged in summary.json (`limits`), report.md and on stderr;
-  a limit crossed between the points is first re-solved away
-  (`tighten_limits`, at most `ocp.limit_resolves` times: the ZMP margin and the
-  box limits); for the reach and the grip a finer `ocp.nodes_per_phase` or a
-  larger point buffer is the user's choice.
+  a screened velocity or torque limit that is crossed is first put back into
+  the NLP and re-solved (`unscreen`), and a limit crossed between the points is
+  re-solved away (`tighten_limits`, at most `ocp.limit_resolves` times: the ZMP
+  margin and the box limits); for the reach and the grip a finer
+  `ocp.nodes_per_phase` or a larger point buffer is the user's choice.
 - 130 (`EXIT_INTERRUPTED`): Ctrl-C. IPOPT stops at once, nothing is written
   and the previous results folder is left as it was.
 """
@@ -205,12 +206,13 @@ def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
 MOVABLE_ROWS = ("joint_limits", "velocity_limits", "torque_limits", "trunk_bounds")
 
 
-def _shortfalls(verification: Verification) -> dict[str, float]:
-    """The largest amount each broken limit is exceeded by, on either grid (SI units), for the ones a re-solve
-    can move: the ZMP margin and MOVABLE_ROWS."""
+def _shortfalls(verification: Verification,
+                limits: tuple[str, ...] = ("zmp_margin", *MOVABLE_ROWS)) -> dict[str, float]:
+    """The largest amount each broken limit among `limits` is exceeded by, on either grid (SI units); by default
+    the ones a re-solve can move: the ZMP margin and MOVABLE_ROWS."""
     out: dict[str, float] = {}
     for check in verification.broken:
-        if (check.limit == "zmp_margin" or check.limit in MOVABLE_ROWS) and check.excess > 0:
+        if check.limit in limits and check.excess > 0:
             out[check.limit] = max(out.get(check.limit, 0.0), check.excess)
     return out
 
@@ -236,7 +238,7 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
     solve. When IPOPT finds the problem with every row infeasible, it is returned for the diagnosis (the limits
     cannot hold with the rest); a solve that fails otherwise keeps the screened optimum, whose crossed limits are
     then reported (exit 4)."""
-    crossed = {c.limit: c.excess for c in verification.broken if c.limit in ocp.screened and c.excess > 0}
+    crossed = _shortfalls(verification, ocp.screened)
     if not crossed:
         return Unscreened(ocp, cfg, result, verification, None)
     log(f"screened limits crossed ({', '.join(f'{k} by {v:.3g}' for k, v in crossed.items())}, SI): rebuilding the "
