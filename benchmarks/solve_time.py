@@ -14,8 +14,9 @@ Prints, in one run, for `experiments/optimal_gait.toml` (N = its `ocp.nodes_per_
    margin is an NLP parameter; primal and dual start from the 5 mm solution), against a cold solve at 6 mm;
 3. the stage-wise route for fatrop (median of 5, as IPOPT's), beside IPOPT (or why it could not run), with its
    stage structure and where its time goes;
-4. N = 10, 20, 40, 80 nodes per phase: build, solve, iterations, ms per iteration, and the growth
-   exponent of the solve time and of the time per iteration in N;
+4. N = 10, 20, 40, 80 nodes per phase: build, solve, iterations, ms per iteration, from cold and, for N > 10,
+   from the N = 10 optimum (`ocp.start = "coarse"`, the coarse solve's time included); the growth exponent in N
+   of both times;
 5. the dynamics from ADAM's symbolic CasADi functions (reference route, CasADi's exact Hessian) against
    the Pinocchio bridge on both routes;
 6. where the time of a lifted solve goes: IPOPT's own work (KKT factorisations, line search) against
@@ -45,6 +46,7 @@ import casadi as ca
 from tripod_opt.config import Config, ConfigError, load_config, replace_section, validate
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp.coarse import CoarseSolve
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
 from tripod_opt.ocp.stagewise import stagewise_solver
 
@@ -227,22 +229,46 @@ def fatrop_route(robot: Robot, cfg: Config, ipopt: OcpResult, ipopt_wall: float,
 
 
 def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
-    print("\n4. Grid size: N nodes per phase, lifted route, from cold, one solve each")
+    coarse_n = sizes[0]
+    print(f"\n4. Grid size: N nodes per phase, lifted route, one solve each: from cold (the baseline), and for "
+          f"N > {coarse_n} from the N = {coarse_n} optimum (ocp.start = \"coarse\"; its time includes that "
+          "coarse solve)")
     print(f"{'N':<6}{'points':>7}{'vars':>7}{'rows':>7}" + HEADER[34:])
-    rows = []
+    cold_rows, coarse_rows = [], []
+    coarse: CoarseSolve | None = None
     for n in sizes:
-        built = build(robot, with_options(cfg, n=n))
+        n_cfg = with_options(cfg, n=n)
+        built = build(robot, n_cfg)
         res = timed(built.ocp.solve)
         ocp = built.ocp
-        rows.append((n, res))
+        cold_rows.append((n, res.wall_s))
         print(f"{n:<6}{ocp.grid.size:>7}{ocp.x.numel():>7}{ocp.g.numel():>7}"
               + line("", built.total_s, res.wall_s, res.cpu_s, res.result)[34:], flush=True)
-    (n0, first), (n1, last) = rows[0], rows[-1]
-    growth = math.log(last.wall_s / first.wall_s) / math.log(n1 / n0)
-    per_iteration = [r.wall_s / max(r.result.iterations, 1) for r in (first, last)]
-    per_it = math.log(per_iteration[1] / per_iteration[0]) / math.log(n1 / n0)
-    print(f"   solve time ∝ N^{growth:.2f}, time per iteration ∝ N^{per_it:.2f} from N = {n0} to {n1}: "
-          f"{'no faster than linear' if growth <= 1.0 + 0.05 else 'FASTER than linear'}")
+        if coarse is None:  # the first grid is the coarse problem: its cold solve is the coarse solve
+            coarse = CoarseSolve(n, ocp, res.result)
+            coarse_s = res.wall_s
+            coarse_rows.append((n, res.wall_s))
+            continue
+        start = time.perf_counter()
+        fine = GaitOcp(robot, build_gait(n_cfg.gait), n_cfg, near_optimum=True, start=(coarse.name, coarse.motion))
+        fine_build_s = time.perf_counter() - start + fine.build_solver()
+        from_coarse = timed(fine.solve)
+        total = coarse_s + from_coarse.wall_s
+        coarse_rows.append((n, total))
+        print(f"{'  from N = ' + str(coarse_n):<27}" + line("", fine_build_s, from_coarse.wall_s, from_coarse.cpu_s,
+                                                           from_coarse.result)[34:]
+              + f"; with the coarse solve {total:.2f} s; ∫Στ² vs cold rel. diff "
+              f"{rel(tau_sq(from_coarse.result), tau_sq(res.result)):.1e}", flush=True)
+
+    def exponent(rows: list[tuple[int, float]]) -> float:
+        (n0, t0), (n1, t1) = rows[0], rows[-1]
+        return math.log(t1 / t0) / math.log(n1 / n0)
+
+    n0, n1 = sizes[0], sizes[-1]
+    cold_growth, coarse_growth = exponent(cold_rows), exponent(coarse_rows)
+    print(f"   from N = {n0} to {n1}: cold solve time ∝ N^{cold_growth:.2f}; with ocp.start = \"coarse\" (coarse "
+          f"solve included) ∝ N^{coarse_growth:.2f}: "
+          f"{'no faster than linear' if coarse_growth <= 1.0 + 0.05 else 'FASTER than linear'}")
 
 
 class _NoStats:

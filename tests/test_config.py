@@ -311,3 +311,12 @@ def test_a_field_without_a_docstring_cannot_reach_the_reference():
 
     with pytest.raises(ValueError, match="colour"):
         configdoc.field_docs(_HalfDocumented)
+
+
+def test_a_coarse_start_needs_a_coarser_grid():
+    err = _error({"ocp": {"nodes_per_phase": 10, "start": "coarse", "coarse_nodes_per_phase": 10}})
+    assert err.field == "ocp.coarse_nodes_per_phase" and "fewer than ocp.nodes_per_phase (10)" in err.reason
+    cfg = parse_config({"ocp": {"nodes_per_phase": 20, "start": "coarse"}})
+    assert (cfg.ocp.start, cfg.ocp.coarse_nodes_per_phase) == ("coarse", 10)
+    # with the baseline start the coarse grid is unused, so it is not checked against the grid
+    assert parse_config({"ocp": {"nodes_per_phase": 5}}).ocp.coarse_nodes_per_phase == 10

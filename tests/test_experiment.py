@@ -191,3 +191,18 @@ def test_a_screened_limit_that_cannot_hold_is_diagnosed(tmp_path):
     assert optimal["unscreened"]["crossed"]["torque_limits"] > 0
     assert optimal["unscreened"]["status"] == "Infeasible_Problem_Detected"
     assert "torque_limits" in {s["family"] for s in optimal["diagnosis"]["shortfalls"]}
+
+
+def test_a_coarse_start_solves_the_coarse_grid_first_and_records_it(tmp_path):
+    """`ocp.start = "coarse"`: the N = 3 problem from the baseline, then N = 4 from its optimum."""
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION.replace(
+        "nodes_per_phase = 3\n", 'nodes_per_phase = 4\nstart = "coarse"\ncoarse_nodes_per_phase = 3\n'))
+    cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
+    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    coarse = optimal["coarse_start"]
+    assert coarse["nodes_per_phase"] == 3 and coarse["success"] and coarse["iterations"] > 0
+    assert optimal["solver"]["start"] == "coarse-to-fine (from N = 3)"
+    assert optimal["solver"]["status"] == "Solve_Succeeded"
+    log = (tmp_path / "small" / "run.log").read_text()
+    assert "coarse grid: Solve_Succeeded" in log and "coarse OCP: " in log

@@ -224,7 +224,13 @@ class OcpConfig:
     """Uniform constraint points per interval, even (Simpson quadrature); like the nodes, they multiply the NLP's
     size."""
     start: str = "baseline"
-    """Initial guess of the solve: "baseline"."""
+    """Initial guess of the solve. "baseline": the paper's gait on this schedule. "coarse": the same problem on
+    `coarse_nodes_per_phase` nodes per phase, solved from the baseline; its optimum, resampled, starts this grid
+    with a small barrier parameter (ocp/coarse.py). On fine grids it saves iterations: N = 80 from the N = 10
+    optimum took 22 instead of 46, 7 s instead of 13 s with the coarse solve (docs/optimisation.md
+    "Coarse-to-fine start")."""
+    coarse_nodes_per_phase: int = 10
+    """Nodes per phase of the coarse problem of `start = "coarse"`."""
     starts: int = 1
     """Best of K starts: the baseline, then coarse-to-fine and perturbed ones (ocp/multistart.py)."""
     zmp_buffer_m: float = 1e-4
@@ -397,6 +403,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
     OutputConfig: {"dt_s": POSITIVE, "simulation_dt_s": POSITIVE},
     OcpConfig: {"nodes_per_phase": Bound(2, MAX_NODES_PER_PHASE, reason=_GRID_MEMORY),
                 "points_per_interval": Bound(2, MAX_POINTS_PER_INTERVAL, reason=_GRID_MEMORY),
+                "coarse_nodes_per_phase": Bound(2, MAX_NODES_PER_PHASE, reason=_GRID_MEMORY),
                 "starts": Bound(1), "zmp_buffer_m": NON_NEGATIVE, "limit_resolves": Bound(0, 10),
                 "reach_buffer_m": NON_NEGATIVE,
                 "limit_buffer_rad": NON_NEGATIVE},
@@ -409,7 +416,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
 CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
     ExperimentConfig: {"gaits": ("baseline", "optimal")},
     BaselineConfig: {"schedule": ("paper", "experiment")},
-    OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline",),
+    OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline", "coarse"),
                 "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference", "fatrop"),
                 "limit_rows": ("all", "screened")},
     TrunkConfig: {"mode": ("paper", "free")},
@@ -426,6 +433,7 @@ RULES: dict[type, dict[str, str]] = {
                   "duration_s": "> 0 for a swing (and >= 4 output.dt_s), >= 0 for a transfer"},
     OcpConfig: {"nodes_per_phase": f"× points_per_interval × phases <= {MAX_CONSTRAINT_POINTS}",
                 "points_per_interval": "even", "ipopt": "what IPOPT accepts",
+                "coarse_nodes_per_phase": "< nodes_per_phase with start coarse",
                 "hessian": "exact with route fatrop"},
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
@@ -580,6 +588,9 @@ def validate(cfg: Config) -> None:
     _require(points <= MAX_CONSTRAINT_POINTS, "ocp.nodes_per_phase",
              f"{o.nodes_per_phase} nodes × {o.points_per_interval} points per interval × {phases} phases = {points}"
              f" constraint points, more than {MAX_CONSTRAINT_POINTS} ({_GRID_MEMORY})")
+    _require(o.start != "coarse" or o.coarse_nodes_per_phase < o.nodes_per_phase, "ocp.coarse_nodes_per_phase",
+             f"must be fewer than ocp.nodes_per_phase ({o.nodes_per_phase}) for start = \"coarse\", got "
+             f"{o.coarse_nodes_per_phase}")
     _require(o.route != "fatrop" or o.hessian == "exact", "ocp.hessian",
              f"the fatrop route needs the exact Hessian, got {o.hessian!r}")
     for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad"):

@@ -62,6 +62,7 @@ from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import sample_times
 from tripod_opt.ocp import continuation
 from tripod_opt.ocp.cache import problem_for
+from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
@@ -171,8 +172,8 @@ def iteration_lines(log: Log, every: int = 5) -> Callable[[Iteration], None]:
     """A solve's progress hook: one log line every `every` IPOPT iterations."""
     def report(it: Iteration) -> None:
         if it.number % every == 0:
-            log(f"IPOPT iteration {it.number:3d}: objective {it.objective:.6g} (1 = baseline), largest row "
-                f"violation {it.violation:.1e}, {it.elapsed_s:.2f} s")
+            log(f"IPOPT iteration {it.number:3d}: objective {it.objective:.6g} (1 = at the initial guess), "
+                f"largest row violation {it.violation:.1e}, {it.elapsed_s:.2f} s")
     return report
 
 
@@ -195,8 +196,8 @@ def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
         what = f"IPOPT ended with {result.status}"
         advice = "a numerical failure, not a report of infeasibility: no diagnosis"
     text = (f"no optimum: {what} after {result.iterations} iterations; objective {result.objective:.6g} "
-            f"(1 = baseline), largest row violation {row_violation:.2e} (scaled rows), worst at the constraint "
-            f"points: {worst}; {advice}")
+            f"(1 = at the initial guess), largest row violation {row_violation:.2e} (scaled rows), worst at the "
+            f"constraint points: {worst}; {advice}")
     return {"outcome": result.outcome, "status": result.status, "iterations": result.iterations,
             "objective": result.objective, "row_violation": row_violation, "text": text}
 
@@ -302,6 +303,18 @@ def _diagnosed(ocp: GaitOcp, result: OcpResult, entry: dict, log: Log) -> Optima
     return OptimalRun(entry, None, None, diagnosis, result)
 
 
+def _coarse_start(cfg: Config, prep: Prepared, log: Log) -> CoarseSolve:
+    """`ocp.start = "coarse"`: the problem on `ocp.coarse_nodes_per_phase` nodes per phase, from the baseline."""
+    nodes = cfg.ocp.coarse_nodes_per_phase
+    log(f"coarse-to-fine start: the same problem on {nodes} nodes per phase first, from the baseline")
+    coarse = solve_coarse(prep.robot, prep.gait, cfg, nodes, progress=iteration_lines(log),
+                          build_progress=lambda stage: log(f"coarse {stage}"))
+    outcome = "its optimum starts the fine grid" if coarse.result.success else "the fine grid starts from the baseline"
+    log(f"coarse grid: {coarse.result.status} after {coarse.result.iterations} iterations, "
+        f"{coarse.result.solve_time_s:.2f} s; {outcome}")
+    return coarse
+
+
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
                 start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
     """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
@@ -309,6 +322,11 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     `start` replaces the baseline as the initial guess, `warm` is a result of the same NLP shape to start
     from (primal and dual values); the study runner passes a neighbour's solution through them.
     """
+    coarse = None
+    if start is None and warm is None and cfg.ocp.start == "coarse":
+        coarse = _coarse_start(cfg, prep, log)
+        if coarse.result.success:
+            start = (coarse.name, coarse.motion)
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -319,7 +337,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         if reused:
             log("the NLP of this shape is already built in this process: reusing it and its solvers")
     else:
-        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log)
+        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=coarse is not None)
     build_s = ocp.build_solver(warm=warm is not None, hooked=True)
     solver = "fatrop" if cfg.ocp.route == "fatrop" else "IPOPT"
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; {solver}'s solver "
@@ -333,6 +351,8 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
              "weights": dataclasses.asdict(cfg.ocp.weights), "constraint_point_violation": result.worst_violation}
+    if coarse is not None:
+        entry["coarse_start"] = coarse.record()
     if starts is not None:
         entry["starts"] = starts
     if continued is not None:

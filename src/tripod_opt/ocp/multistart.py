@@ -31,6 +31,7 @@ from tripod_opt.motion.assembly import assemble_phase, stack_rows
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory
+from tripod_opt.ocp.coarse import solve_coarse
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
@@ -90,10 +91,7 @@ def other_starts(ocp: GaitOcp, count: int, baseline: bool) -> list[tuple[str, Ca
     coarse_nodes = max(COARSE_MIN_NODES, cfg.ocp.nodes_per_phase // 2)
     if coarse_nodes < cfg.ocp.nodes_per_phase:
         def coarse() -> Motion:
-            coarse_cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, nodes_per_phase=coarse_nodes))
-            coarse_ocp = GaitOcp(robot, gait, coarse_cfg, bridge=ocp.bridge)
-            result = coarse_ocp.solve()
-            return lambda t: coarse_ocp.trajectory(result.x, t)
+            return solve_coarse(robot, gait, cfg, coarse_nodes).motion
 
         out.append((f"coarse-to-fine (from N = {coarse_nodes})", coarse))
     seed = 1

@@ -157,6 +157,12 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
     "mu_strategy": "adaptive",  # from a nearby optimum: 10 iterations after a 1 mm margin change, 19 monotone
 }
 
+# A primal start that is already the optimum of a neighbouring problem (another grid: `ocp.start = "coarse"`):
+# IPOPT's default barrier (0.1) would first push it back to the middle of its bounds. Started at 1e-6, N = 80
+# from the N = 10 optimum takes 22 iterations, against 45 at 0.1 (which then lands in another local optimum) and
+# 46 from the baseline (docs/optimisation.md "Coarse-to-fine start").
+NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
+
 
 @dataclass(frozen=True)
 class OcpResult:
@@ -299,15 +305,19 @@ class GaitOcp:
     (default: `constraints.CATALOGUE`); each enabled one in `[ocp.constraints]`
     is imposed. `start` = (name, motion t ↦ Trajectory) replaces the
     baseline as the initial guess (`warmstart.from_motion`), e.g. a solution of
-    another grid or objective resampled with its `trajectory`.
+    another grid or objective resampled with its `trajectory`; `near_optimum`
+    says that motion is an optimum of a neighbouring problem, so IPOPT starts
+    with a small barrier parameter (`NEAR_OPTIMUM_IPOPT`).
     """
 
     def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
                  relaxation: Relaxation | None = None,
                  catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
-                 start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None):
+                 start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None,
+                 near_optimum: bool = False):
         stage = _Stages(progress)
         self.robot, self.gait, self.cfg = robot, gait, cfg
+        self.near_optimum = near_optimum and start is not None
         self.relaxation = relaxation
         self.lifted = cfg.ocp.route in ("lifted", "fatrop")  # fatrop re-orders the lifted NLP (stagewise.py)
         self.sym = ca.SX if self.lifted else ca.MX
@@ -665,12 +675,15 @@ class GaitOcp:
     # --- solving ----------------------------------------------------------------------------
 
     def ipopt_options(self, warm: bool = False) -> dict:
-        """The package's IPOPT defaults, then the warm-start ones (`warm`), then the config's `[ocp.ipopt]`."""
+        """The package's IPOPT defaults, then the warm-start ones (`warm`) or, from a neighbour's optimum
+        (`near_optimum`), the small barrier, then the config's `[ocp.ipopt]`."""
         opts = dict(DEFAULT_IPOPT)
         if self.cfg.ocp.hessian == "limited-memory":
             opts["hessian_approximation"] = "limited-memory"
         if warm:
             opts.update(WARM_START_IPOPT)
+        elif self.near_optimum:
+            opts.update(NEAR_OPTIMUM_IPOPT)
         opts.update(self.cfg.ocp.ipopt)
         return opts
 

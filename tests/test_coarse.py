@@ -1,0 +1,53 @@
+"""Coarse-to-fine start (ocp/coarse.py): the coarse optimum starts the fine grid, closer than the baseline."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from problems import ROBOT, config
+from tripod_opt.motion.gait import build_gait
+from tripod_opt.ocp.coarse import coarse_config, solve_coarse
+from tripod_opt.ocp.problem import NEAR_OPTIMUM_IPOPT, WARM_START_IPOPT, GaitOcp
+
+
+def test_the_coarse_config_changes_the_grid_and_the_start_only():
+    fine = config(nodes=8, trunk="free")
+    fine = dataclasses.replace(fine, ocp=dataclasses.replace(fine.ocp, start="coarse", starts=3))
+    coarse = coarse_config(fine, 3)
+    assert (coarse.ocp.nodes_per_phase, coarse.ocp.start, coarse.ocp.starts) == (3, "baseline", 1)
+    assert coarse.ocp.weights == fine.ocp.weights and coarse.stability == fine.stability
+    assert coarse.ocp.limit_rows == fine.ocp.limit_rows and coarse.gait == fine.gait
+
+
+def test_only_a_start_near_an_optimum_gets_the_small_barrier():
+    cfg = config(nodes=3, trunk="free")
+    gait = build_gait(cfg.gait)
+    baseline = GaitOcp(ROBOT, gait, cfg)
+    coarse = solve_coarse(ROBOT, gait, cfg, 2)
+    near = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True)
+    assert baseline.ipopt_options().get("mu_init") != NEAR_OPTIMUM_IPOPT["mu_init"]
+    assert near.ipopt_options()["mu_init"] == NEAR_OPTIMUM_IPOPT["mu_init"]
+    # a warm start brings its own barrier: the primal-dual one wins over the primal start's
+    assert near.ipopt_options(warm=True)["mu_init"] == WARM_START_IPOPT["mu_init"]
+    # near_optimum without a start means nothing: the baseline is no optimum
+    assert GaitOcp(ROBOT, gait, cfg, near_optimum=True).ipopt_options().get("mu_init") != NEAR_OPTIMUM_IPOPT["mu_init"]
+    # the coarse optimum, resampled, is the fine problem's initial guess
+    assert near.guess.source == "coarse-to-fine (from N = 2)"
+    assert not np.allclose(near.x0, baseline.x0)
+
+
+def test_the_fine_grid_from_the_coarse_optimum_reaches_the_same_optimum_in_fewer_iterations():
+    """Free trunk, 5 mm margin, N = 8: from the baseline 36 iterations; from the N = 3 optimum 18, to the same
+    ∫Στ² within 1e-4 (measured)."""
+    cfg = config(nodes=8, trunk="free", margin=0.005, limit_rows="screened")
+    gait = build_gait(cfg.gait)
+    cold = GaitOcp(ROBOT, gait, cfg).solve()
+    coarse = solve_coarse(ROBOT, gait, cfg, 3)
+    assert coarse.result.success and coarse.record()["nodes_per_phase"] == 3
+    fine = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True).solve()
+    assert cold.success and fine.success
+    assert fine.iterations < 0.75 * cold.iterations
+    assert fine.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=1e-3)
