@@ -227,7 +227,7 @@ class OcpConfig:
     """Initial guess of the solve. "baseline": the paper's gait on this schedule. "coarse": the same problem on
     `coarse_nodes_per_phase` nodes per phase, solved from the baseline; its optimum, resampled, starts this grid
     with a small barrier parameter (ocp/coarse.py). On fine grids it saves iterations: N = 80 from the N = 10
-    optimum took 22 instead of 46, 7 s instead of 13 s with the coarse solve (docs/optimisation.md
+    optimum took 22 instead of 46, 7.6–7.8 s with the coarse solve instead of 13.9–14.9 s (docs/optimisation.md
     "Coarse-to-fine start")."""
     coarse_nodes_per_phase: int = 10
     """Nodes per phase of the coarse problem of `start = "coarse"`."""

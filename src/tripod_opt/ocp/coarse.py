@@ -5,7 +5,7 @@ N = 80 on `optimal_gait`), while the optimum barely moves with N (∫Στ² with
 coarse optimum, resampled exactly as its transcription defines the motion (`GaitOcp.trajectory`,
 `warmstart.from_motion`), is then a start close to the fine one; the fine solve begins with a small barrier
 parameter (`problem.NEAR_OPTIMUM_IPOPT`) so that IPOPT does not push it back into the middle of its bounds.
-N = 80 then takes 22 iterations: 7 s with the coarse solve, against 13 s from the baseline
+N = 80 then takes 22 iterations: 7.6–7.8 s with the coarse solve, against 13.9–14.9 s from the baseline
 (docs/optimisation.md "Coarse-to-fine start").
 
 `ocp.start = "coarse"` uses it for a run (`experiment.run_optimal`); `multistart` uses the same coarse solve
