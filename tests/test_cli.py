@@ -286,3 +286,23 @@ def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_pa
     assert len(renames) == 2
     assert sorted(p.name for p in final.iterdir()) == ["new.txt"]
     assert sorted(p.name for p in final.parent.iterdir()) == ["exp"]  # the old copy removed too
+
+
+def test_the_command_ends_its_process_at_once_with_every_file_whole(tmp_path):
+    """`cli.entry` (the `tripod-opt` command) skips the interpreter's teardown after `run`: the exit status, the
+    progress lines (piped, so block-buffered) and every file must still be complete, ipopt.log to its last line."""
+    path = _write(tmp_path, SMALL_OPTIMUM)
+    env = {**os.environ, "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    env.pop("PYTHONUNBUFFERED", None)  # a pipe is then block-buffered, as for any user's `| tee`
+    done = subprocess.run([sys.executable, "-m", "tripod_opt.cli", "run", str(path), "--results-dir",
+                           str(tmp_path / "results")], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode in (0, 4), done.stderr
+    assert done.stdout.rstrip().splitlines()[-1].endswith(f"results in {tmp_path / 'results' / 'small'}/")
+    out = tmp_path / "results" / "small"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["exit_status"] == done.returncode
+    assert (out / "ipopt.log").read_text().rstrip().endswith("EXIT: Optimal Solution Found.")
+    assert (out / "run.log").read_text().rstrip().endswith(f"results in {out}/")
+    bad = subprocess.run([sys.executable, "-m", "tripod_opt.cli", "check", str(_write(tmp_path, "[gait]\nx = 1\n"))],
+                         capture_output=True, text=True, env=env, timeout=600)
+    assert bad.returncode == 2 and "gait.x" in bad.stderr

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from pathlib import Path
 
@@ -84,5 +85,23 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
 
 
+def entry() -> None:
+    """The `tripod-opt` command: `main`, then the end of the process.
+
+    A run leaves its built NLPs (CasADi's symbolic graphs and solvers), Pinocchio's models and Matplotlib's
+    state in memory, and the interpreter's teardown frees them object by object: 0.5–0.8 s after the results
+    are complete (measured on the headline run, a twentieth of it). By then every file of the run is closed and
+    in place (written atomically, IPOPT's log flushed at the end of its solve) and nothing has exit work that
+    matters, so `run` and `check` flush the console and end the process at once. `sweep` exits normally: its
+    Dask cluster is shut down by its exit handlers.
+    """
+    status = main()
+    if sys.argv[1:2] == ["sweep"]:
+        sys.exit(status)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
