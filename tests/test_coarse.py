@@ -7,10 +7,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from problems import ROBOT, config
+from problems import ROBOT, config, transfer_schedule
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.coarse import coarse_config, solve_coarse
 from tripod_opt.ocp.problem import NEAR_OPTIMUM_IPOPT, WARM_START_IPOPT, GaitOcp
+from tripod_opt.ocp.stagewise import NEAR_OPTIMUM_FATROP, fatrop_options
 
 
 def test_the_coarse_config_changes_the_grid_and_the_start_only():
@@ -51,3 +52,20 @@ def test_the_fine_grid_from_the_coarse_optimum_reaches_the_same_optimum_in_fewer
     assert cold.success and fine.success
     assert fine.iterations < 0.75 * cold.iterations
     assert fine.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=1e-3)
+
+
+def test_fatrop_solves_the_fine_grid_from_the_coarse_optimum():
+    """The fatrop route from the N = 3 optimum at N = 6 (free trunk, 5 mm, the headline's transfer phases):
+    with fatrop's default barrier start (1e-3) it stopped unsolved (status 1, 55 iterations); near an optimum it
+    starts at 1e-4 and solves."""
+    cfg = config(nodes=6, trunk="free", margin=0.005, limit_rows="screened", phases=transfer_schedule())
+    cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, route="fatrop"))
+    gait = build_gait(cfg.gait)
+    coarse = solve_coarse(ROBOT, gait, cfg, 3)
+    assert coarse.result.success
+    fine = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True)
+    assert fatrop_options(cfg.ocp.ipopt, fine.near_optimum)["mu_init"] == NEAR_OPTIMUM_FATROP["mu_init"]
+    result = fine.solve()
+    assert result.success, result.status
+    cold = GaitOcp(ROBOT, gait, cfg).solve()
+    assert result.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=1e-3)

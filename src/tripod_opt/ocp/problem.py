@@ -162,7 +162,7 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
 # from the N = 10 optimum takes 22 iterations, against 45 at 0.1 (which then lands in another local optimum) and
 # 46 from the baseline (docs/optimisation.md "Coarse-to-fine start").
 # Only for nearly feasible starts: from the screened optimum crossing a speed limit it cost 2 iterations and reached
-# a 9 % worse optimum. IPOPT only: the fatrop route keeps FATROP_DEFAULTS.
+# a 9 % worse optimum. The fatrop route has its own value (stagewise.NEAR_OPTIMUM_FATROP).
 NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
 
 

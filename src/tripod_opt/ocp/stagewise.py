@@ -51,6 +51,11 @@ from tripod_opt.ocp.lifted import N_T, N_U, N_Z, Lift, LiftedNlp, NlpCallback
 # IPOPT's tol.
 FATROP_DEFAULTS = {"mu_init": 1e-3, "mu_superlinear_decrease_power": 1.2, "tolerance": 1e-8, "max_iter": 1000,
                    "print_level": 0}
+# From an optimum of a neighbouring grid (`ocp.start = "coarse"`, `GaitOcp.near_optimum`): with the default 1e-3,
+# and with 1e-5 or 1e-6, fatrop stopped unsolved from the coarse optimum at N = 6 (from 3) and N = 20 (from 10),
+# and the run fell back to the baseline; with 1e-4 it solved N = 6, 20 and 40 in 37, 33 and 37 iterations,
+# against 38, 49 and 70 from the baseline (docs/optimisation.md "Coarse-to-fine start").
+NEAR_OPTIMUM_FATROP = {"mu_init": 1e-4}
 
 
 @dataclass(frozen=True)
@@ -554,9 +559,12 @@ class _LagrangianHessian(_LagrangianCallback):
         return 0
 
 
-def fatrop_options(ipopt: dict) -> dict:
-    """FATROP_DEFAULTS with the IPOPT options that have a fatrop counterpart (max_iter, tol) taken over."""
+def fatrop_options(ipopt: dict, near_optimum: bool = False) -> dict:
+    """FATROP_DEFAULTS (and NEAR_OPTIMUM_FATROP from a neighbour's optimum) with the IPOPT options that have a
+    fatrop counterpart (max_iter, tol) taken over."""
     options = dict(FATROP_DEFAULTS)
+    if near_optimum:
+        options.update(NEAR_OPTIMUM_FATROP)
     if "max_iter" in ipopt:
         options["max_iter"] = int(ipopt["max_iter"])
     if "tol" in ipopt:
@@ -570,7 +578,7 @@ def stagewise_solver(ocp) -> tuple:
     if "stagewise" not in ocp._solvers:
         ocp._solvers["stagewise"] = StagewiseNlp(ocp)
     stagewise = ocp._solvers["stagewise"]
-    options = fatrop_options(ocp.cfg.ocp.ipopt)
+    options = fatrop_options(ocp.cfg.ocp.ipopt, ocp.near_optimum)
     key = ("fatrop", repr(sorted(options.items())))
     if key not in ocp._solvers:
         ocp._solvers[key] = stagewise.solver(options)
@@ -579,7 +587,7 @@ def stagewise_solver(ocp) -> tuple:
 
 def build_stagewise(ocp) -> float:
     """Build what `solve_stagewise` will use; returns the seconds it took (0 when it was already built)."""
-    if ("fatrop", repr(sorted(fatrop_options(ocp.cfg.ocp.ipopt).items()))) in ocp._solvers:
+    if ("fatrop", repr(sorted(fatrop_options(ocp.cfg.ocp.ipopt, ocp.near_optimum).items()))) in ocp._solvers:
         return 0.0
     start = time.perf_counter()
     stagewise_solver(ocp)
