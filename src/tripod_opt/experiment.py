@@ -322,11 +322,11 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     `start` replaces the baseline as the initial guess, `warm` is a result of the same NLP shape to start
     from (primal and dual values); the study runner passes a neighbour's solution through them.
     """
-    coarse = None
+    coarse, near_optimum = None, False
     if start is None and warm is None and cfg.ocp.start == "coarse":
         coarse = _coarse_start(cfg, prep, log)
-        if coarse.result.success:
-            start = (coarse.name, coarse.motion)
+        if coarse.result.success:  # else the baseline, as without a coarse start
+            start, near_optimum = (coarse.name, coarse.motion), True
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -337,7 +337,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         if reused:
             log("the NLP of this shape is already built in this process: reusing it and its solvers")
     else:
-        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=coarse is not None)
+        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=near_optimum)
     build_s = ocp.build_solver(warm=warm is not None, hooked=True)
     solver = "fatrop" if cfg.ocp.route == "fatrop" else "IPOPT"
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; {solver}'s solver "

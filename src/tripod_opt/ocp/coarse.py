@@ -27,6 +27,11 @@ from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
 
+def start_name(nodes_per_phase: int) -> str:
+    """How a start from the optimum on `nodes_per_phase` nodes per phase is named (`OcpResult.start`)."""
+    return f"coarse-to-fine (from N = {nodes_per_phase})"
+
+
 @dataclass(frozen=True)
 class CoarseSolve:
     """The coarse problem's solve and its last iterate as a motion on the schedule (the optimum when `result`
@@ -38,7 +43,7 @@ class CoarseSolve:
 
     @property
     def name(self) -> str:
-        return f"coarse-to-fine (from N = {self.nodes_per_phase})"
+        return start_name(self.nodes_per_phase)
 
     @property
     def motion(self) -> Motion:
@@ -69,4 +74,4 @@ def solve_coarse(robot: Robot, gait: Gait, cfg: Config, nodes_per_phase: int,
     return CoarseSolve(nodes_per_phase, ocp, ocp.solve(progress=progress))
 
 
-__all__ = ["CoarseSolve", "coarse_config", "solve_coarse"]
+__all__ = ["CoarseSolve", "coarse_config", "solve_coarse", "start_name"]

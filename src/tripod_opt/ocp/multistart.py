@@ -31,7 +31,7 @@ from tripod_opt.motion.assembly import assemble_phase, stack_rows
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory
-from tripod_opt.ocp.coarse import solve_coarse
+from tripod_opt.ocp.coarse import solve_coarse, start_name
 from tripod_opt.ocp.problem import GaitOcp, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
@@ -93,7 +93,7 @@ def other_starts(ocp: GaitOcp, count: int, baseline: bool) -> list[tuple[str, Ca
         def coarse() -> Motion:
             return solve_coarse(robot, gait, cfg, coarse_nodes).motion
 
-        out.append((f"coarse-to-fine (from N = {coarse_nodes})", coarse))
+        out.append((start_name(coarse_nodes), coarse))
     seed = 1
     while len(out) < count:
         def perturbed(seed: int = seed) -> Motion:
