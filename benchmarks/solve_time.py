@@ -16,7 +16,7 @@ Prints, in one run, for `experiments/optimal_gait.toml` (N = its `ocp.nodes_per_
    stage structure and where its time goes;
 4. N = 10, 20, 40, 80 nodes per phase: build, solve, iterations, ms per iteration, from cold and, for N > 10,
    from the N = 10 optimum (`ocp.start = "coarse"`, the coarse solve's time included); the growth exponent in N
-   of both times;
+   of both times, and of the cold solve's time per iteration;
 5. the dynamics from ADAM's symbolic CasADi functions (reference route, CasADi's exact Hessian) against
    the Pinocchio bridge on both routes;
 6. where the time of a lifted solve goes: IPOPT's own work (KKT factorisations, line search) against
@@ -234,7 +234,7 @@ def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
           f"N > {coarse_n} from the N = {coarse_n} optimum (ocp.start = \"coarse\"; its time includes that "
           "coarse solve)")
     print(f"{'N':<6}{'points':>7}{'vars':>7}{'rows':>7}" + HEADER[34:])
-    cold_rows, coarse_rows = [], []
+    cold_rows, coarse_rows, per_iteration_rows = [], [], []
     coarse: CoarseSolve | None = None
     for n in sizes:
         n_cfg = with_options(cfg, n=n)
@@ -242,6 +242,7 @@ def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
         res = timed(built.ocp.solve)
         ocp = built.ocp
         cold_rows.append((n, res.wall_s))
+        per_iteration_rows.append((n, res.wall_s / max(res.result.iterations, 1)))
         print(f"{n:<6}{ocp.grid.size:>7}{ocp.x.numel():>7}{ocp.g.numel():>7}"
               + line("", built.total_s, res.wall_s, res.cpu_s, res.result)[34:], flush=True)
         if coarse is None:  # the first grid is the coarse problem: its cold solve is the coarse solve
@@ -266,8 +267,9 @@ def grids(robot: Robot, cfg: Config, sizes: tuple[int, ...]) -> None:
 
     n0, n1 = sizes[0], sizes[-1]
     cold_growth, coarse_growth = exponent(cold_rows), exponent(coarse_rows)
-    print(f"   from N = {n0} to {n1}: cold solve time ∝ N^{cold_growth:.2f}; with ocp.start = \"coarse\" (coarse "
-          f"solve included) ∝ N^{coarse_growth:.2f}: "
+    print(f"   from N = {n0} to {n1}: cold solve time ∝ N^{cold_growth:.2f} (time per iteration ∝ "
+          f"N^{exponent(per_iteration_rows):.2f}); with ocp.start = \"coarse\" (coarse solve included) "
+          f"∝ N^{coarse_growth:.2f}: "
           f"{'no faster than linear' if coarse_growth <= 1.0 + 0.05 else 'FASTER than linear'}")
 
 
