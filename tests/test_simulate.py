@@ -25,7 +25,7 @@ import json
 import numpy as np
 import pytest
 
-from tripod_opt.checks.simulate import simulate_gait, simulate_phase, simulation_summary
+from tripod_opt.checks.simulate import simulate_gait, simulate_gaits, simulate_phase, simulation_summary
 from tripod_opt.config import parse_config
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
@@ -129,3 +129,19 @@ def test_python_route_equals_the_library_route(monkeypatch):
     for key in ("q", "v", "forces", "tau", "planned_forces"):
         np.testing.assert_allclose(fast[key], slow[key], rtol=0, atol=1e-10, err_msg=key)
     assert fast["unstable_rate"] == pytest.approx(slow["unstable_rate"], rel=1e-6)
+
+
+def test_simulating_several_restart_settings_at_once_gives_each_one_exactly():
+    """`simulate_gaits` shares the sampled plan and one lockstep batch between its entries: every array and
+    figure must be bit for bit what a separate `simulate_gait` call gives (a row's arithmetic does not depend
+    on which other rows share its batch)."""
+    together = simulate_gaits(ROBOT, GAIT, baseline_fn, dt_s=5e-3, restarts=(None, 0.1, 0.25))
+    for restart_s, joint in zip((None, 0.1, 0.25), together):
+        alone = simulate_gait(ROBOT, GAIT, baseline_fn, dt_s=5e-3, restart_s=restart_s)
+        assert joint.restart_s == restart_s
+        for field in ("t", "phase", "q", "v", "contact_forces", "tau", "planned_q", "planned_forces",
+                      "stance_drift_m"):
+            np.testing.assert_array_equal(getattr(joint, field), getattr(alone, field), err_msg=field)
+        np.testing.assert_equal([vars(d) for d in joint.phases], [vars(d) for d in alone.phases])  # NaN == NaN
+    # the three settings differ (the open loop diverges in the unstable phases), so the check has teeth
+    assert together[0].phases[0].max_joint_error_rad > 1e3 * together[1].phases[0].max_joint_error_rad

@@ -45,7 +45,7 @@ from tripod_opt.analysis.grip import grip_entry
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.checks.diagnose import Diagnosis, diagnose
-from tripod_opt.checks.simulate import SimulationResult, simulate_gait, simulation_summary
+from tripod_opt.checks.simulate import SimulationResult, simulate_gaits, simulation_summary
 from tripod_opt.checks.verify import (
     LIMIT_TOL,
     Verification,
@@ -393,8 +393,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     motion = functools.partial(ocp.trajectory, result.x)
-    open_loop = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt)
-    restarted = simulate_gait(prep.robot, prep.gait, motion, dt_s=dt, restart_s=0.1)
+    open_loop, restarted = simulate_gaits(prep.robot, prep.gait, motion, dt_s=dt, restarts=(None, 0.1))
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
     return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken)

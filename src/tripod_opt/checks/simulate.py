@@ -56,12 +56,16 @@ robot, not the integrator. Restarting from the plan every 0.1 s
 motion: ≤ 3e-11 rad for the baseline, ≤ 6e-9 rad and ≤ 1e-8 N for a small
 free-trunk optimum. Report both: the open-loop figure says how unstable the
 gait is, the restarted one that the torques realise the motion.
+`simulate_gaits` computes both at once: the plan is sampled and its torques
+are computed once, and the restarted segments join the first steps of the
+open-loop ones in one batch (bit for bit the separate results; for the
+headline optimum 0.95–1.13 s against 1.16–1.47 s for two calls, 9 pairs).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -269,10 +273,11 @@ def planned_torques(robot: Robot, plan: Trajectory) -> tuple[np.ndarray, np.ndar
     return net[:, BASE_DOF:], forces
 
 
-def _integrate(runs: list[_Run], evaluate: _Evaluator, restart_s: float | None) -> None:
-    """RK4 of every run — each phase, and each restart segment of it — in lockstep, one batch per stage."""
+def _integrate(runs: list[_Run], evaluate: _Evaluator, restarts: list[float | None]) -> None:
+    """RK4 of every run — each phase, and each restart segment of it (`restarts[r]` for run r) — in lockstep,
+    one batch per stage."""
     segments = []  # (run, first step, steps)
-    for r, run in enumerate(runs):
+    for r, (run, restart_s) in enumerate(zip(runs, restarts)):
         every = run.n if restart_s is None else max(1, int(round(restart_s / run.h)))
         segments += [(r, k0, min(every, run.n - k0)) for k0 in range(0, run.n, every)]
     n_seg, width = len(segments), max(length for _, _, length in segments)
@@ -335,8 +340,14 @@ def _integrate(runs: list[_Run], evaluate: _Evaluator, restart_s: float | None) 
         run.forces[-1] = lam_end[0]
 
 
-def _report(robot: Robot, run: _Run, evaluate: _Evaluator) -> dict:
-    """The per-phase arrays of the simulation (see `simulate_phase`)."""
+def _unstable_rate_mid(run: _Run, evaluate: _Evaluator) -> float:
+    """`unstable_rate` of the plan at the middle step of the phase."""
+    n, mid = run.n, run.n // 2
+    return unstable_rate(evaluate, run.plan.q[n + mid], run.plan.v[n + mid], run.tau_m[mid], run.stance, run.targets)
+
+
+def _report(robot: Robot, run: _Run, rate: float) -> dict:
+    """The per-phase arrays of the simulation (see `simulate_phase`); `rate`: the plan's `unstable_rate`."""
     n = run.n
     out_rows = np.concatenate([np.arange(n), [3 * n - 1]])  # right-sided step starts, then the left-sided end
     dyn = ContactDynamics(robot, (), np.zeros((3, 2)))
@@ -344,8 +355,6 @@ def _report(robot: Robot, run: _Run, evaluate: _Evaluator) -> dict:
     drift = np.zeros((n + 1, 3))
     for leg in np.flatnonzero(run.stance):
         drift[:, leg] = np.linalg.norm(feet[:, leg] - run.targets[leg], axis=1)
-    mid = n // 2
-    rate = unstable_rate(evaluate, run.plan.q[n + mid], run.plan.v[n + mid], run.tau_m[mid], run.stance, run.targets)
     return {
         "t": np.concatenate([run.starts, [run.phase.end_s]]), "q": run.q, "v": run.v, "forces": run.forces,
         "tau": run.planned_tau[out_rows], "planned_q": run.plan.q[out_rows],
@@ -354,11 +363,18 @@ def _report(robot: Robot, run: _Run, evaluate: _Evaluator) -> dict:
     }
 
 
-def _simulate(robot: Robot, phases, traj_fn, dt_s, omega, zeta, restart_s) -> list[dict]:
+def _simulate(robot: Robot, phases, traj_fn, dt_s, omega, zeta, restarts) -> list[list[dict]]:
+    """Per entry of `restarts`, the per-phase arrays of every phase. The plan is sampled and its torques are
+    computed once for all of them, and all are integrated in one lockstep batch."""
     evaluate = _Evaluator(robot, omega, zeta)
-    runs = [_prepare(robot, phase, traj_fn, dt_s) for phase in phases]
-    _integrate(runs, evaluate, restart_s)
-    return [_report(robot, run, evaluate) for run in runs]
+    plans = [_prepare(robot, phase, traj_fn, dt_s) for phase in phases]
+    runs = [replace(plan, q=plan.q.copy(), v=plan.v.copy(), forces=plan.forces.copy()) for _ in restarts
+            for plan in plans]
+    _integrate(runs, evaluate, [restart_s for restart_s in restarts for _ in plans])
+    rates = [_unstable_rate_mid(plan, evaluate) for plan in plans]  # of the plan: the same for every entry
+    n = len(plans)
+    return [[_report(robot, run, rate) for run, rate in zip(runs[k * n:(k + 1) * n], rates)]
+            for k in range(len(restarts))]
 
 
 def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
@@ -369,7 +385,7 @@ def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], T
     With `restart_s` the state is reset to the plan every `restart_s` (multiple shooting): the samples
     at a reset hold the state *arriving* there, so the error reported is that of one segment.
     """
-    return _simulate(robot, [phase], traj_fn, dt_s, omega, zeta, restart_s)[0]
+    return _simulate(robot, [phase], traj_fn, dt_s, omega, zeta, [restart_s])[0][0]
 
 
 def unstable_rate(evaluate: _Evaluator, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: np.ndarray,
@@ -419,18 +435,32 @@ def simulate_gait(robot: Robot, gait: Gait, traj_fn: Callable[[np.ndarray], Traj
     `restart_s=None`: open loop through each phase. A number: reset to the plan every `restart_s`
     (multiple shooting), which separates the consistency of torques and motion from open-loop growth.
     """
-    runs = _simulate(robot, gait.phases, traj_fn, dt_s, omega, zeta, restart_s)
+    return simulate_gaits(robot, gait, traj_fn, dt_s, omega, zeta, restarts=(restart_s,))[0]
 
-    def cat(key):
-        return np.concatenate([r[key] for r in runs])
 
-    return SimulationResult(
-        t=cat("t"), phase=np.concatenate([np.full(r["t"].size, p.index) for r, p in zip(runs, gait.phases)]),
-        q=cat("q"), v=cat("v"), contact_forces=cat("forces"), tau=cat("tau"), planned_q=cat("planned_q"),
-        planned_forces=cat("planned_forces"), stance_drift_m=cat("drift"),
-        phases=tuple(_deviation(p, r) for p, r in zip(gait.phases, runs)),
-        dt_s=dt_s, baumgarte_omega=omega, baumgarte_zeta=zeta, restart_s=restart_s,
-    )
+def simulate_gaits(robot: Robot, gait: Gait, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float = 1e-3,
+                   omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA,
+                   restarts: tuple[float | None, ...] = (None, 0.1)) -> tuple[SimulationResult, ...]:
+    """`simulate_gait` for each entry of `restarts` (default: open loop, and restarted every 0.1 s), in order.
+
+    The same as calling `simulate_gait` once per entry, but the plan is sampled and its torques computed once,
+    and every simulation is integrated in one batch: the restarted segments ride along with the first steps of
+    the open-loop ones.
+    """
+    results = []
+    for restart_s, runs in zip(restarts, _simulate(robot, gait.phases, traj_fn, dt_s, omega, zeta, restarts)):
+
+        def cat(key, runs=runs):
+            return np.concatenate([r[key] for r in runs])
+
+        results.append(SimulationResult(
+            t=cat("t"), phase=np.concatenate([np.full(r["t"].size, p.index) for r, p in zip(runs, gait.phases)]),
+            q=cat("q"), v=cat("v"), contact_forces=cat("forces"), tau=cat("tau"), planned_q=cat("planned_q"),
+            planned_forces=cat("planned_forces"), stance_drift_m=cat("drift"),
+            phases=tuple(_deviation(p, r) for p, r in zip(gait.phases, runs)),
+            dt_s=dt_s, baumgarte_omega=omega, baumgarte_zeta=zeta, restart_s=restart_s,
+        ))
+    return tuple(results)
 
 
 def simulation_summary(result: SimulationResult) -> dict:
