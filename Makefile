@@ -35,6 +35,7 @@ bench: $(STAMP) ext
 	$(BIN)/python benchmarks/solve_time.py
 	$(BIN)/python benchmarks/second_order.py
 	$(BIN)/python benchmarks/run_time.py
+	$(BIN)/python benchmarks/warm_sqp.py
 
 # The headline problem varied (strides, footholds, orders, cycle times, branches, margins, grids, objectives,
 # infeasible cases): a table of status, iterations, τ² ratio and margins; exit 1 if a case has not the expected outcome

@@ -149,7 +149,8 @@ def line(label: str, build_s: float, wall_s: float, cpu_s: float, res: OcpResult
 # --------------------------------------------------------------------------- sections
 
 
-def default_grid(robot: Robot, cfg: Config, repeats: int) -> tuple[Built, OcpResult]:
+def default_grid(robot: Robot, cfg: Config, repeats: int) -> tuple[Built, OcpResult, float]:
+    """Section 1; returns the lifted route's solver, its last result and its median solve time (s)."""
     n = cfg.ocp.nodes_per_phase
     print(f"\n1. Default grid (N = {n}), from cold: baseline initial guess, median of {repeats} solves")
     print(HEADER)
@@ -173,7 +174,7 @@ def default_grid(robot: Robot, cfg: Config, repeats: int) -> tuple[Built, OcpRes
           f"{lifted.total_s:.2f} s ≤ {BUILD_TARGET_S:g} s: {verdict(lifted.total_s <= BUILD_TARGET_S)}; ∫Στ² lifted vs "
           f"reference rel. diff {agree:.1e} ≤ {AGREE_REL:g}: {verdict(agree <= AGREE_REL)}; reference / lifted "
           f"solve time {ref.wall_s / wall:.1f}×")
-    return lifted, last.result
+    return lifted, last.result, wall
 
 
 def warm_resolve(cfg: Config, lifted: Built, previous: OcpResult, repeats: int) -> None:
@@ -355,8 +356,7 @@ def main() -> None:
           f"{cfg.stability.zmp_margin_m * 1e3:g} mm, scheme {cfg.ocp.scheme}, {cfg.ocp.points_per_interval} "
           f"constraint points per interval; {os.cpu_count()} CPUs, load average {load:.1f}")
     repeats = 1 if args.quick else COLD_REPEATS
-    lifted, cold = default_grid(robot, cfg, repeats)
-    cold_wall = cold.solve_time_s
+    lifted, cold, cold_wall = default_grid(robot, cfg, repeats)  # sections 3 and 5 compare with the median
     warm_resolve(cfg, lifted, cold, repeats)
     fatrop_route(robot, cfg, cold, cold_wall, repeats)
     grids(robot, cfg, QUICK_GRIDS if args.quick else GRIDS)
