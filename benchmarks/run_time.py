@@ -13,8 +13,9 @@ a user would, each a new process into a temporary results folder, and prints the
   command has been parsed).
 
 The targets these are compared with are the fast-solves issue's: the fine-grid verification plus the forward
-simulation ≤ 2 s, the whole run without the GIF ≤ 5 s. Times are wall-clock on this machine; the load average
-is printed at the start and the end, since a loaded machine stretches them.
+simulation ≤ 2 s, the whole run without the GIF ≤ 5 s. Then K runs without any figure (`output.figures = false`
+as well) give the whole run's time with numbers only, for comparison (not the target's run). Times are wall-clock
+on this machine; the load average is printed at the start and the end, since a loaded machine stretches them.
 """
 
 from __future__ import annotations
@@ -42,19 +43,21 @@ STAGES = (
     ("verification", "verifying on a grid"),
     ("forward simulation", "forward simulation of the optimal torques"),
     ("grip, servo, files", "grip on the wall"),
-    ("figures", "writing "),
+    ("figures", ("writing ", "no figures")),
 )
 END = "results in "
 LINE = re.compile(r"^\[\s*([0-9.]+) s\] (.*)$")
 
 
-def config_without_gifs(folder: Path) -> Path:
-    """The headline experiment with `output.animation = false`, written into `folder`."""
+def config_without_gifs(folder: Path, figures: bool = True) -> Path:
+    """The headline experiment with `output.animation = false` (and `output.figures = false` unless `figures`),
+    written into `folder`."""
     text = EXPERIMENT.read_text()
     if "output" in tomllib.loads(text):
         raise SystemExit(f"{EXPERIMENT.name} has an [output] table: set animation = false there instead")
-    path = folder / EXPERIMENT.name
-    path.write_text(text + "\n[output]\nanimation = false\n")
+    path = folder / ("figures" if figures else "numbers") / EXPERIMENT.name
+    path.parent.mkdir()
+    path.write_text(text + "\n[output]\nanimation = false\n" + ("" if figures else "figures = false\n"))
     return path
 
 
@@ -68,7 +71,7 @@ def stage_times(run_log: str) -> dict[str, float]:
             continue
         t, message = float(match.group(1)), match.group(2)
         for name, prefix in STAGES:
-            if name not in starts and message.startswith(prefix):
+            if name not in starts and message.startswith(prefix):  # a str or a tuple of them
                 starts[name] = t
         if message.startswith(END):
             end = t
@@ -104,7 +107,7 @@ def main() -> None:
     load = os.getloadavg()[0]
     print(f"Whole run: tripod-opt run {EXPERIMENT.relative_to(ROOT)} without the GIFs, {args.runs} runs; "
           f"{os.cpu_count()} CPUs, load average {load:.1f}")
-    walls, stages = [], []
+    walls, stages, bare = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         config = config_without_gifs(Path(tmp))
         for k in range(args.runs):
@@ -112,6 +115,10 @@ def main() -> None:
             walls.append(wall)
             stages.append(times)
             print(f"   run {k + 1}: {wall:.2f} s", flush=True)
+        numbers = config_without_gifs(Path(tmp), figures=False)
+        for k in range(args.runs):
+            bare.append(one_run(numbers, Path(tmp) / f"numbers{k}")[0])
+            print(f"   run {k + 1} without any figure (output.figures = false): {bare[-1]:.2f} s", flush=True)
     median = {key: statistics.median(s[key] for s in stages) for key in stages[0]}
     wall = statistics.median(walls)
     print(f"\n{'stage (median)':<28}{'s':>7}{'share':>7}")
@@ -125,6 +132,8 @@ def main() -> None:
           f"{verdict(checked <= VERIFY_SIMULATE_TARGET_S)}; whole run without the GIFs {wall:.2f} s ≤ "
           f"{WHOLE_RUN_TARGET_S:g} s: {verdict(wall <= WHOLE_RUN_TARGET_S)} (min {min(walls):.2f}, max "
           f"{max(walls):.2f} s)")
+    print(f"   without any figure (output.figures = false; not the target's run): {statistics.median(bare):.2f} s "
+          f"(min {min(bare):.2f}, max {max(bare):.2f} s)")
     print(f"   load average {load:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
 
 

@@ -65,6 +65,7 @@ def test_unknown_key(table, field):
     ({"gait": {"footholds_m": [[0.09, 0.05], [-0.09, "x"], [0.01, -0.11]]}}, "gait.footholds_m[1][1]"),
     ({"gait": {"footholds_m": 3}}, "gait.footholds_m"),
     ({"output": {"animation": 1}}, "output.animation"),
+    ({"output": {"figures": "no"}}, "output.figures"),
     ({"baseline": 0.25}, "baseline"),
     ({"experiment": {"name": 7}}, "experiment.name"),
 ])

@@ -10,7 +10,7 @@ import pytest
 
 from tripod_opt import cli
 from tripod_opt.config import parse_config
-from tripod_opt.experiment import EXIT_LIMIT_BROKEN, prepare
+from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, prepare
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache
 from tripod_opt.ocp.problem import GaitOcp
@@ -206,3 +206,20 @@ def test_a_coarse_start_solves_the_coarse_grid_first_and_records_it(tmp_path):
     assert optimal["solver"]["status"] == "Solve_Succeeded"
     log = (tmp_path / "small" / "run.log").read_text()
     assert "coarse grid: Solve_Succeeded" in log and "coarse OCP: " in log
+
+
+def test_a_run_without_figures_writes_every_number_and_no_picture(tmp_path):
+    """`output.figures = false` (with no GIF): the same summary, report, trajectories and logs, no PNG, and a log
+    line that says why; with figures on (the other tests) the PNGs are written."""
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION.replace("animation = false", "animation = false\nfigures = false"))
+    status = cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
+    out = tmp_path / "small"
+    assert status in (EXIT_OK, EXIT_LIMIT_BROKEN)
+    names = {p.name for p in out.iterdir()}
+    assert {"summary.json", "report.md", "run.log", "ipopt.log", "trajectory_baseline.npz",
+            "trajectory_optimal.npz"} <= names
+    assert not any(name.endswith((".png", ".gif")) for name in names), names
+    log = (out / "run.log").read_text()
+    assert "no figures: output.figures and output.animation are false" in log and "writing " not in log
+    assert json.loads((out / "summary.json").read_text())["exit_status"] == status

@@ -146,6 +146,8 @@ class OutputConfig:
     """Sampling step of trajectory_<gait>.npz and the figures [s]; a swing phase needs at least 4 samples."""
     animation: bool = True
     """Write the GIF of one cycle per gait."""
+    figures: bool = True
+    """Write the PNG figures (false: numbers only, for quick iterations; about half a run's time without the GIF)."""
     simulate: bool = True
     """Forward-simulate the optimal torques (open loop, and restarted every 0.1 s)."""
     simulation_dt_s: float = 1e-3

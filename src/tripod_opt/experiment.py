@@ -436,30 +436,46 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
         for name, (_, joints) in sizing.items():
             summary["gaits"][name]["servo"] = servo_summary(servo, joints)
-        from tripod_opt.outputs.animation import write_animation  # plots are a leaf: imported only when drawing
-        from tripod_opt.outputs.drawing import draw_all
-        from tripod_opt.outputs.grip_figure import write_grip_figures
-        from tripod_opt.outputs.plots import figure_jobs
-        from tripod_opt.outputs.servo_figure import plot_servo
-        from tripod_opt.outputs.simulation_figure import plot_simulation
+        if cfg.output.figures or cfg.output.animation:
+            from tripod_opt.outputs.drawing import draw_all
 
-        jobs = []  # the slowest first: draw_all deals them out round-robin
-        if cfg.output.animation:
-            jobs += [functools.partial(write_animation, out / f"gait_{name}.gif", prep.robot, gait, analysis)
-                     for name, (gait, analysis) in runs.items()]
-        if optimal is not None and optimal.simulations is not None:
-            jobs += [functools.partial(plot_simulation, out / f"forward_simulation_{kind}.png", simulation)
-                     for kind, simulation in zip(("open_loop", "restarted"), optimal.simulations)]
-        jobs += figure_jobs(out, prep.robot, runs, cfg.stability.zmp_margin_m)
-        jobs.append(functools.partial(write_grip_figures, out,
-                                      {name: (runs[name][0], grip) for name, (grip, _) in grips.items()}))
-        if sizing:
-            jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
-        log(f"writing {len(jobs)} figures" + (" and the animations" if cfg.output.animation else ""))
-        draw_all(jobs)
+            jobs = draw_figures(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
+            pngs = len(jobs) - (len(runs) if cfg.output.animation else 0)
+            log(f"writing {pngs} figures" + (" and the animations" if cfg.output.animation else ""))
+            draw_all(jobs)
+        else:
+            log("no figures: output.figures and output.animation are false")
         summary["exit_status"] = status
         write_json(out / "summary.json", summary)
         (out / "report.md").write_text(report_markdown(summary))
         log(f"results in {final}/")
         (out / "run.log").write_text("\n".join(log.lines) + "\n")
     return status
+
+
+
+def draw_figures(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gait, GaitAnalysis]],
+                 optimal: OptimalRun | None, grips: dict, servo, sizing: dict) -> list:
+    """The jobs that write a run's PNG figures (`output.figures`) and GIFs (`output.animation`), the slowest first:
+    `draw_all` deals them out round-robin. The drawing modules are imported here only: they are a leaf."""
+    from tripod_opt.outputs.animation import write_animation
+    from tripod_opt.outputs.grip_figure import write_grip_figures
+    from tripod_opt.outputs.plots import figure_jobs
+    from tripod_opt.outputs.servo_figure import plot_servo
+    from tripod_opt.outputs.simulation_figure import plot_simulation
+
+    jobs = []
+    if cfg.output.animation:
+        jobs += [functools.partial(write_animation, out / f"gait_{name}.gif", robot, gait, analysis)
+                 for name, (gait, analysis) in runs.items()]
+    if not cfg.output.figures:
+        return jobs
+    if optimal is not None and optimal.simulations is not None:
+        jobs += [functools.partial(plot_simulation, out / f"forward_simulation_{kind}.png", simulation)
+                 for kind, simulation in zip(("open_loop", "restarted"), optimal.simulations)]
+    jobs += figure_jobs(out, robot, runs, cfg.stability.zmp_margin_m)
+    jobs.append(functools.partial(write_grip_figures, out,
+                                  {name: (runs[name][0], grip) for name, (grip, _) in grips.items()}))
+    if sizing:
+        jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
+    return jobs
