@@ -10,7 +10,7 @@ import pytest
 
 from tripod_opt import cli
 from tripod_opt.config import parse_config
-from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, prepare
+from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, drawing_jobs, prepare
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache
 from tripod_opt.ocp.problem import GaitOcp
@@ -223,3 +223,18 @@ def test_a_run_without_figures_writes_every_number_and_no_picture(tmp_path):
     log = (out / "run.log").read_text()
     assert "no figures: output.figures and output.animation are false" in log and "writing " not in log
     assert json.loads((out / "summary.json").read_text())["exit_status"] == status
+
+
+@pytest.mark.parametrize("figures,animation", [(True, True), (True, False), (False, True), (False, False)])
+def test_the_drawing_jobs_follow_the_two_output_switches(tmp_path, figures, animation):
+    """`drawing_jobs` only lists what to draw (nothing is drawn here): a GIF per gait with `output.animation`,
+    the PNGs (the module figures, the grip and servo figures) with `output.figures`."""
+    cfg = parse_config({"output": {"figures": figures, "animation": animation}})
+    runs = {"baseline": ("gait", "analysis"), "optimal": ("gait", "analysis")}
+    jobs = drawing_jobs(tmp_path, cfg, "robot", runs, None, {}, "servo", {"baseline": ("analysis", "joints")})
+    names = [job.func.__name__ for job in jobs]
+    gifs = [job.args[0].name for job in jobs if job.func.__name__ == "write_animation"]
+    assert gifs == (["gait_baseline.gif", "gait_optimal.gif"] if animation else [])
+    pngs = [name for name in names if name != "write_animation"]
+    assert ("fig3_decomposition" in pngs and "write_grip_figures" in pngs and "plot_servo" in pngs) == figures
+    assert (len(pngs) > 0) == figures

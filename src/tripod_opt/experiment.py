@@ -439,9 +439,11 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         if cfg.output.figures or cfg.output.animation:
             from tripod_opt.outputs.drawing import draw_all
 
-            jobs = draw_figures(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
-            pngs = len(jobs) - (len(runs) if cfg.output.animation else 0)
-            log(f"writing {pngs} figures" + (" and the animations" if cfg.output.animation else ""))
+            jobs = drawing_jobs(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
+            pngs = len(jobs) - (len(runs) if cfg.output.animation else 0)  # one GIF job per gait
+            what = ([f"{pngs} figures"] if cfg.output.figures else []) + (["the animations"] if cfg.output.animation
+                                                                          else [])
+            log("writing " + " and ".join(what))
             draw_all(jobs)
         else:
             log("no figures: output.figures and output.animation are false")
@@ -453,8 +455,7 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
     return status
 
 
-
-def draw_figures(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gait, GaitAnalysis]],
+def drawing_jobs(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gait, GaitAnalysis]],
                  optimal: OptimalRun | None, grips: dict, servo, sizing: dict) -> list:
     """The jobs that write a run's PNG figures (`output.figures`) and GIFs (`output.animation`), the slowest first:
     `draw_all` deals them out round-robin. The drawing modules are imported here only: they are a leaf."""
