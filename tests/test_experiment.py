@@ -231,10 +231,12 @@ def test_the_drawing_jobs_follow_the_two_output_switches(tmp_path, figures, anim
     the PNGs (the module figures, the grip and servo figures) with `output.figures`."""
     cfg = parse_config({"output": {"figures": figures, "animation": animation}})
     runs = {"baseline": ("gait", "analysis"), "optimal": ("gait", "analysis")}
-    jobs = drawing_jobs(tmp_path, cfg, "robot", runs, None, {}, "servo", {"baseline": ("analysis", "joints")})
-    names = [job.func.__name__ for job in jobs]
-    gifs = [job.args[0].name for job in jobs if job.func.__name__ == "write_animation"]
+    gif_jobs, png_jobs = drawing_jobs(tmp_path, cfg, "robot", runs, None, {}, "servo",
+                                      {"baseline": ("analysis", "joints")})
+    gifs = [job.args[0].name for job in gif_jobs]
     assert gifs == (["gait_baseline.gif", "gait_optimal.gif"] if animation else [])
-    pngs = [name for name in names if name != "write_animation"]
+    assert all(job.func.__name__ == "write_animation" for job in gif_jobs)
+    pngs = [job.func.__name__ for job in png_jobs]
+    assert "write_animation" not in pngs
     assert ("fig3_decomposition" in pngs and "write_grip_figures" in pngs and "plot_servo" in pngs) == figures
     assert (len(pngs) > 0) == figures

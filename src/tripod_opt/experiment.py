@@ -439,12 +439,10 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         if cfg.output.figures or cfg.output.animation:
             from tripod_opt.outputs.drawing import draw_all
 
-            jobs = drawing_jobs(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
-            pngs = len(jobs) - (len(runs) if cfg.output.animation else 0)  # one GIF job per gait
-            what = ([f"{pngs} figures"] if cfg.output.figures else []) + (["the animations"] if cfg.output.animation
-                                                                          else [])
+            gifs, pngs = drawing_jobs(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
+            what = ([f"{len(pngs)} figures"] if pngs else []) + (["the animations"] if gifs else [])
             log("writing " + " and ".join(what))
-            draw_all(jobs)
+            draw_all(gifs + pngs)  # the GIFs first: the slowest, and draw_all deals the jobs out round-robin
         else:
             log("no figures: output.figures and output.animation are false")
         summary["exit_status"] = status
@@ -456,21 +454,20 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
 
 
 def drawing_jobs(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gait, GaitAnalysis]],
-                 optimal: OptimalRun | None, grips: dict, servo, sizing: dict) -> list:
-    """The jobs that write a run's PNG figures (`output.figures`) and GIFs (`output.animation`), the slowest first:
-    `draw_all` deals them out round-robin. The drawing modules are imported here only: they are a leaf."""
+                 optimal: OptimalRun | None, grips: dict, servo, sizing: dict) -> tuple[list, list]:
+    """The jobs that write a run's GIFs (`output.animation`) and its PNG figures (`output.figures`), as two lists
+    for `draw_all`. The drawing modules are imported here only: they are a leaf."""
     from tripod_opt.outputs.animation import write_animation
     from tripod_opt.outputs.grip_figure import write_grip_figures
     from tripod_opt.outputs.plots import figure_jobs
     from tripod_opt.outputs.servo_figure import plot_servo
     from tripod_opt.outputs.simulation_figure import plot_simulation
 
-    jobs = []
-    if cfg.output.animation:
-        jobs += [functools.partial(write_animation, out / f"gait_{name}.gif", robot, gait, analysis)
-                 for name, (gait, analysis) in runs.items()]
+    gifs = [functools.partial(write_animation, out / f"gait_{name}.gif", robot, gait, analysis)
+            for name, (gait, analysis) in runs.items()] if cfg.output.animation else []
     if not cfg.output.figures:
-        return jobs
+        return gifs, []
+    jobs = []
     if optimal is not None and optimal.simulations is not None:
         jobs += [functools.partial(plot_simulation, out / f"forward_simulation_{kind}.png", simulation)
                  for kind, simulation in zip(("open_loop", "restarted"), optimal.simulations)]
@@ -479,4 +476,4 @@ def drawing_jobs(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gai
                                   {name: (runs[name][0], grip) for name, (grip, _) in grips.items()}))
     if sizing:
         jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
-    return jobs
+    return gifs, jobs
