@@ -6,10 +6,12 @@
 
 Each case is the base TOML with some keys overridden, parsed and validated like a config file, and run through
 `experiment.prepare` and `experiment.run_optimal` (no simulation, animation or figures). The table gives the
-status, IPOPT's iterations and time, ∫Στ² of the optimum over the baseline's, the smallest ZMP margin on the
-output grid against the configured one, and for a case that does not solve the diagnosis' first line. A case
-passes when its outcome is the expected one: feasible cases solve with the margin held on the output grid,
-infeasible ones end with a diagnosis (or a bad-input error) naming the expected culprit.
+verdict the tool gives (solved, infeasible, feasible but unconverged, undecided, bad input), IPOPT's last status
+and iterations, the wall time of the whole solve with any elastic decision and retry, ∫Στ² of the optimum over the
+baseline's, the smallest ZMP margin on the output grid against the configured one, and for a case that does not
+solve the diagnosis' first line. A case passes when its outcome is the expected one: feasible cases solve with the
+margin held on the output grid, infeasible ones end with the verdict "infeasible" and a diagnosis (or a bad-input
+error) naming the expected culprit. The pass rule reads the verdict, never IPOPT's status string.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import argparse
 import copy
 import sys
+import time
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -115,6 +118,7 @@ class Row:
     name: str
     status: str  # IPOPT's status, or "bad input"
     exit_code: int
+    verdict: str = ""  # solved, infeasible, feasible, undecided, bad input
     iterations: int | None = None
     time_s: float | None = None
     tau_sq_ratio: float | None = None  # optimum / baseline
@@ -139,8 +143,8 @@ def outcome(run, error) -> tuple[str, int]:
     if error is not None:
         return "bad input", EXIT_BAD_INPUT
     if not run.solved:
-        return run.entry["solver"]["status"], EXIT_UNSOLVED
-    return run.entry["solver"]["status"], EXIT_LIMIT_BROKEN if run.limits_broken else EXIT_OK
+        return run.entry.get("verdict", "unsolved"), EXIT_UNSOLVED
+    return "solved", EXIT_LIMIT_BROKEN if run.limits_broken else EXIT_OK
 
 
 def first_line(diagnosis: str) -> str:
@@ -159,24 +163,26 @@ def run_case(case: Case) -> Row:
         cfg = parse_config(case_table(case), source=str(BASE_TOML))
         prep = prepare(cfg)
     except ConfigError as error:
-        status, code = outcome(None, error)
-        return Row(case.name, status, code, required_margin_m=None, diagnosis=str(error).splitlines()[0])
+        verdict, code = outcome(None, error)
+        return Row(case.name, "–", code, verdict, required_margin_m=None, diagnosis=str(error).splitlines()[0])
     base = baseline_trajectory(prep.robot, prep.baseline_gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction,
                                cfg.output.dt_s)
     baseline_tau_sq = gait_summary(prep.baseline_gait, analyse_gait(prep.robot, "baseline", base))[
         "tau_sq_integral_N2m2s"]
+    started = time.perf_counter()
     run = run_optimal(cfg, prep, Log(echo=None))
-    status, code = outcome(run, None)
+    seconds = time.perf_counter() - started
+    verdict, code = outcome(run, None)
     solver = run.entry["solver"]
-    row = dict(name=case.name, status=status, exit_code=code, iterations=solver["iterations"],
-               time_s=solver["solve_time_s"], required_margin_m=cfg.stability.zmp_margin_m,
+    row = dict(name=case.name, status=solver["status"], exit_code=code, verdict=verdict,
+               iterations=solver["iterations"], time_s=seconds, required_margin_m=cfg.stability.zmp_margin_m,
                continuation=bool(run.entry.get("continuation", {}).get("used")),
                resolves=len(run.entry.get("limit_resolves", [])))
     if run.solved:
         row["tau_sq_ratio"] = run.entry["tau_sq_integral_N2m2s"] / baseline_tau_sq
         row["min_margin_m"] = min(run.entry["zmp_min_margin_m"].values())
     else:
-        row["diagnosis"] = first_line(run.entry.get("diagnosis_text", ""))
+        row["diagnosis"] = first_line(run.message)
         row["notes"] = {"families": sorted({s["family"] for s in run.entry.get("diagnosis", {}).get("shortfalls", [])})}
     return Row(**row)
 
@@ -185,10 +191,9 @@ def passed(case: Case, row: Row) -> bool:
     """The expected outcome: solved with the margin held, or (infeasible) the culprit named."""
     if case.feasible:
         return row.exit_code == 0 and row.margin_held
-    if row.exit_code == 0:
-        return False
-    named = row.notes.get("families", []) if row.status != "bad input" else []
-    return case.culprit in named or row.diagnosis.startswith(case.culprit)
+    if row.verdict == "bad input":
+        return row.exit_code == 2 and row.diagnosis.startswith(case.culprit)
+    return row.verdict == "infeasible" and row.exit_code == 1 and case.culprit in row.notes.get("families", [])
 
 
 def _fmt(value, spec: str, scale: float = 1.0) -> str:
@@ -196,12 +201,14 @@ def _fmt(value, spec: str, scale: float = 1.0) -> str:
 
 
 def table(cases_rows: list[tuple[Case, Row]]) -> str:
-    head = ("| case | status | exit | it | time (s) | ∫τ² / baseline | min ZMP margin (mm) | required (mm) | "
-            "continuation | re-solves | verdict | diagnosis (first line) |")
+    head = ("| case | verdict | exit | IPOPT's status | it | time (s) | ∫τ² / baseline | min ZMP margin (mm) | "
+            "required (mm) | "
+            "continuation | re-solves | as expected | diagnosis (first line) |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for case, row in cases_rows:
         lines.append(
-            f"| {row.name} | {row.status} | {row.exit_code} | {_fmt(row.iterations, 'd')} | {_fmt(row.time_s, '.1f')}"
+            f"| {row.name} | {row.verdict} | {row.exit_code} | {row.status} | {_fmt(row.iterations, 'd')}"
+            f" | {_fmt(row.time_s, '.1f')}"
             f" | {_fmt(row.tau_sq_ratio, '.3f')} | {_fmt(row.min_margin_m, '.3f', 1e3)}"
             f" | {_fmt(row.required_margin_m, 'g', 1e3)} | {'yes' if row.continuation else ''}"
             f" | {row.resolves or ''} | {'PASS' if passed(case, row) else 'FAIL'} | {row.diagnosis} |")
@@ -222,7 +229,8 @@ def main(argv: list[str] | None = None) -> int:
     for case in cases:
         row = run_case(case)
         done.append((case, row))
-        print(f"{case.name}: {row.status} ({'PASS' if passed(case, row) else 'FAIL'})", file=sys.stderr, flush=True)
+        print(f"{case.name}: {row.verdict}, {row.time_s or 0:.1f} s ({'PASS' if passed(case, row) else 'FAIL'})",
+              file=sys.stderr, flush=True)
     print(table(done))
     return 0 if all(passed(c, r) for c, r in done) else 1
 

@@ -320,7 +320,7 @@ def adam(robot: Robot, cfg: Config, lifted: OcpResult, lifted_wall: float) -> No
 
 def breakdown(lifted: Built) -> None:
     ocp = lifted.ocp
-    solver, _, _ = ocp._solver(ocp.ipopt_options(), hooked=False)
+    solver, _, _ = ocp._solver(ocp.ipopt_options())
     res = timed(ocp.solve)
     stats = solver.stats()
     bridge = ocp.bridge.stats

@@ -8,6 +8,7 @@ import pytest
 
 from problems import ROBOT, transfer_schedule
 from tripod_opt import experiment
+from tripod_opt.checks import recovery
 from tripod_opt.config import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp import continuation
@@ -25,20 +26,21 @@ def _config(**weights):
     })
 
 
-def _result(status: str, success: bool) -> OcpResult:
-    return OcpResult(status, success, 1000, 1.0, 0.0, {}, 1.0, None, {}, "baseline")
+def _result(status: str, success: bool, watchdog: str = "") -> OcpResult:
+    return OcpResult(status, success, 1000, 1.0, 0.0, {}, 1.0, None, {}, "baseline", watchdog=watchdog)
 
 
-@pytest.mark.parametrize("weights,status,success,expected", [
-    ({"energy": 1.0}, "Maximum_Iterations_Exceeded", False, True),
-    ({"tau_sq": 1.0, "peak_tau": 1.0}, "Restoration_Failed", False, True),
-    ({"tau_sq": 1.0}, "Maximum_Iterations_Exceeded", False, False),  # τ² alone: nothing better to start from
-    ({"energy": 1.0}, "Infeasible_Problem_Detected", False, False),  # a conflict: another start cannot help
-    ({"energy": 1.0}, "User_Requested_Stop", False, False),
-    ({"energy": 1.0}, "Solve_Succeeded", True, False),
+@pytest.mark.parametrize("weights,status,watchdog,success,expected", [
+    ({"energy": 1.0}, "Restoration_Failed", "", False, True),
+    ({"tau_sq": 1.0, "peak_tau": 1.0}, "User_Requested_Stop", "stalled", False, True),  # the watchdog's stop
+    ({"energy": 1.0}, "Infeasible_Problem_Detected", "", False, True),  # the elastic problem found it feasible
+    ({"tau_sq": 1.0}, "Restoration_Failed", "", False, False),  # τ² alone: nothing better to start from
+    ({"energy": 1.0}, "Maximum_Iterations_Exceeded", "", False, False),  # a cap the user set: reported as such
+    ({"energy": 1.0}, "User_Requested_Stop", "", False, False),  # a stop the user asked for
+    ({"energy": 1.0}, "Solve_Succeeded", "", True, False),
 ])
-def test_it_applies_to_failed_solves_of_other_objectives_only(weights, status, success, expected):
-    assert continuation.applies(_config(**weights), _result(status, success)) is expected
+def test_it_applies_to_failed_solves_of_other_objectives_only(weights, status, watchdog, success, expected):
+    assert continuation.applies(_config(**weights), _result(status, success, watchdog)) is expected
 
 
 def test_the_first_stage_is_tau_sq_alone_with_the_same_regularisation():
@@ -48,26 +50,45 @@ def test_the_first_stage_is_tau_sq_alone_with_the_same_regularisation():
 
 
 def test_a_retry_solves_the_objective_from_the_tau_sq_optimum():
-    cfg = _config(energy=1.0)
+    cfg = _config(peak_tau=1.0)
     gait = build_gait(cfg.gait)
-    retried = continuation.retry(ROBOT, gait, cfg, _result("Maximum_Iterations_Exceeded", False), log=lambda _: None)
+    retried = continuation.retry(ROBOT, gait, cfg, _result("Restoration_Failed", False), log=lambda _: None)
     assert retried.tau_sq.success and retried.result.success
     assert retried.ocp.guess.source == continuation.START_NAME
-    assert set(retried.result.cost_terms) == {"energy", "acc_reg"}
-    assert retried.record["used"] and retried.record["reason"] == "Maximum_Iterations_Exceeded"
+    assert set(retried.result.cost_terms) == {"peak_tau", "acc_reg"}
+    assert retried.record["used"] and retried.record["reason"] == "Restoration_Failed"
 
 
-def test_run_optimal_retries_a_failed_solve_and_records_it(monkeypatch):
-    """The first solve made to fail (as the iteration limit did): the run's optimum is the continuation's."""
+def test_run_optimal_solves_a_feasible_problem_again_from_the_feasible_point(monkeypatch):
+    """The first solve made to fail by itself (a failed restoration) on a feasible problem: the elastic decision
+    (here the last iterate, which satisfies every row) calls it feasible, and the run's optimum is the solve from
+    that point, recorded with the first solve and the decision."""
     cfg = _config(tau_sq=1.0, peak_tau=1.0)
     prep = experiment.prepare(cfg)
 
     def failed(ocp, first, cfg, log):
-        return dataclasses.replace(first, status="Maximum_Iterations_Exceeded", success=False), None
+        return dataclasses.replace(first, status="Restoration_Failed", success=False), None
 
     monkeypatch.setattr(experiment, "best_of_k", failed)
     run = experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
     assert run.solved
-    assert run.entry["solver"]["start"] == continuation.START_NAME
-    assert run.entry["continuation"]["used"] is True
-    assert run.entry["continuation"]["tau_sq_stage"]["status"] == "Solve_Succeeded"
+    assert run.entry["solver"]["start"] == recovery.FEASIBLE_START
+    recorded = run.entry["recovery"]
+    assert recorded["first_solve"]["status"] == "Restoration_Failed"
+    assert recorded["decision"] == {"verdict": "feasible", "source": "the last iterate", "seconds": 0.0}
+    assert recorded["retry"]["outcome"] == "solved"
+
+
+def test_a_cap_is_not_solved_again(monkeypatch):
+    """The same failure as an iteration cap: reported as the cap, with the elastic verdict, and not retried."""
+    cfg = _config(tau_sq=1.0, peak_tau=1.0)
+    prep = experiment.prepare(cfg)
+
+    def capped(ocp, first, cfg, log):
+        return dataclasses.replace(first, status="Maximum_Iterations_Exceeded", success=False), None
+
+    monkeypatch.setattr(experiment, "best_of_k", capped)
+    run = experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
+    assert not run.solved and "retry" not in run.entry["recovery"]
+    assert run.entry["verdict"] == "feasible" and run.feasible is not None
+    assert "iteration limit (max_iter = 1000)" in run.message and "the problem is feasible" in run.message

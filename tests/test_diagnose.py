@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tripod_opt.checks.diagnose import diagnose, elastic_config
+from tripod_opt.checks.diagnose import decide, diagnose, elastic_config, solve_elastic
 from tripod_opt.config import parse_config
 from tripod_opt.experiment import prepare
 from tripod_opt.model.kinematics import hip_position, reach_bounds_m
 from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.testing import transfer_schedule
 
 EPSILON_M = 0.03  # shrinks leg 3's annulus to 70 mm: its stance foothold, 76–93 mm from the hip, is out of reach
 
@@ -62,16 +63,67 @@ def test_a_capped_elastic_solve_names_only_families_with_violated_rows(diagnosed
     assert "(elastic re-solve, which itself ended with Maximum_Iterations_Exceeded)" in capped.text()
 
 
-def test_the_elastic_solve_is_not_capped_by_the_run_s_iteration_limit():
-    cfg = parse_config({"ocp": {"ipopt": {"max_iter": 5, "tol": 1e-7}}})
+def test_the_elastic_solve_has_its_own_budget_not_the_run_s_caps():
+    cfg = parse_config({"ocp": {"elastic_max_iter": 321, "ipopt": {"max_iter": 5, "tol": 1e-7, "max_cpu_time": 2.0}}})
     options = elastic_config(cfg).ocp.ipopt
-    assert options["max_iter"] >= 1000 and options["tol"] == 1e-7
+    assert options["max_iter"] == 321 and options["tol"] == 1e-7 and "max_cpu_time" not in options
 
 
-def test_the_elastic_solve_has_every_limit_row_and_the_adaptive_barrier_unless_configured():
+def test_the_elastic_solve_has_every_limit_row_and_the_adaptive_barrier_unless_configured(diagnosed):
     """A screened velocity or torque limit may be the conflict, so the elastic problem has all rows; the monotone
     barrier of the solves ran the elastic solve of a 60 mm margin into its iteration limit (docs/optimisation.md)."""
-    elastic = elastic_config(parse_config({}))
-    assert elastic.ocp.limit_rows == "all" and elastic.ocp.ipopt["mu_strategy"] == "adaptive"
+    _, ocp, _, _ = diagnosed
+    solve = solve_elastic(ocp, progress=lambda _m: None, limit_rows="all")
+    assert not solve.ocp.screened and solve.ocp.ipopt_options()["mu_strategy"] == "adaptive"
     chosen = elastic_config(parse_config({"ocp": {"ipopt": {"mu_strategy": "monotone"}}}))
     assert chosen.ocp.ipopt["mu_strategy"] == "monotone"
+
+
+def test_every_relaxed_row_starts_satisfied_and_relaxes_only_finite_sides(diagnosed):
+    """Each slack starts at the violation it relaxes at the initial guess, so every relaxed row holds there (the
+    start violates the original rows: leg 3's foothold is out of reach); a one-sided row stays one row, a
+    two-sided one becomes two, and each block has one slack per phase (held as tied copies, one per row)."""
+    _, ocp, _, _ = diagnosed
+    solve = solve_elastic(ocp, progress=lambda _m: None, limit_rows=ocp.cfg.ocp.limit_rows)
+    elastic = solve.ocp
+    assert ocp.row_violation(ocp.x0) > 1e-3
+    relaxed = [r.block for r in solve.relaxation.slacks]
+    sides = sum(int(np.isfinite(b.lower).sum() + np.isfinite(b.upper).sum()) for b in relaxed)
+    kept = sum(b.size for b, rows in zip(elastic.blocks, elastic.block_rows) if rows is not None)
+    continuity = ocp.g.numel() - sum(b.size for b in ocp.blocks)
+    chains = sum(b.size - np.unique(b.phase).size for b in relaxed)  # copies of a phase's slack tied in a chain
+    assert elastic.g.numel() == continuity + kept + sides + chains
+    for r in solve.relaxation.slacks:  # one slack per phase: its copies start equal
+        start = elastic.values(elastic.x0, r.slack)[0].ravel()
+        for phase in np.unique(r.block.phase):
+            assert np.ptp(start[r.block.phase == phase]) == 0.0
+    g = elastic.values(elastic.x0, elastic.g)[0].ravel()
+    at = np.concatenate([np.arange(elastic.g.numel())[r.rows] for r in solve.relaxation.slacks])
+    assert np.max(np.maximum(elastic.lbg[at] - g[at], g[at] - elastic.ubg[at])) <= 1e-12
+
+
+def test_decide_calls_an_out_of_reach_foothold_infeasible_and_names_reach(diagnosed):
+    _, ocp, result, _ = diagnosed
+    decision = decide(ocp, result, progress=lambda _m: None)
+    assert decision.verdict == "infeasible" and decision.point is None
+    assert {s.family for s in decision.diagnosis.shortfalls} == {"reach"}
+    assert decision.text() == decision.diagnosis.text()
+
+
+def test_decide_calls_a_feasible_problem_feasible_with_a_point_that_satisfies_every_row():
+    """IPOPT stopped after 3 iterations on a feasible problem: the elastic problem needs no slack, and its motion
+    satisfies every row of the original problem (checked on the original problem started from that motion,
+    whose channels are the elastic point's and whose forces are re-resolved, not on the elastic problem)."""
+    cfg = parse_config({"gait": {"phases": transfer_schedule()}, "stability": {"zmp_margin_m": 0.005},
+                        "ocp": {"nodes_per_phase": 3, "trunk": {"mode": "free"},
+                                "ipopt": {"print_level": 0, "max_iter": 3}}})
+    prep = prepare(cfg)
+    ocp = GaitOcp(prep.robot, prep.gait, cfg)
+    result = ocp.solve()
+    assert not result.success and result.row_violation > 1e-3
+    decision = decide(ocp, result, progress=lambda _m: None)
+    assert decision.verdict == "feasible" and decision.source == "the elastic problem"
+    assert "needs no slack" in decision.text()
+    point_ocp, x = decision.point
+    again = GaitOcp(prep.robot, prep.gait, cfg, start=("elastic", lambda t: point_ocp.trajectory(x, t)))
+    assert again.row_violation(again.x0) < 1e-5

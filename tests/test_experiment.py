@@ -182,14 +182,14 @@ def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
 
 def test_a_screened_limit_that_cannot_hold_is_diagnosed(tmp_path):
     """With the URDF's effort limit cut from 0.18 to 0.012 N·m (the headline optimum peaks at 27.7 mN·m) the
-    screened solve succeeds and crosses it, and IPOPT finds the problem with every row infeasible: the run ends as
-    an infeasible one does (exit 1, the elastic diagnosis naming the torque limits), not with the screened optimum.
-    (At 0.005 or 0.001 N·m IPOPT runs into its iteration limit instead: the run then keeps the screened optimum
-    and reports the crossed limit, exit 4.)"""
+    screened solve succeeds and crosses it, and the problem with every row cannot hold: the run ends as an
+    infeasible one does (exit 1, the elastic problem's verdict and its diagnosis naming the torque limits), not
+    with the screened optimum."""
     status, optimal = _run_with_urdf_limit(tmp_path, 'effort="0.18"', 'effort="0.012"')
     assert status == 1
     assert optimal["unscreened"]["crossed"]["torque_limits"] > 0
-    assert optimal["unscreened"]["status"] == "Infeasible_Problem_Detected"
+    assert optimal["verdict"] == "infeasible"
+    assert optimal["unscreened"]["recovery"]["decision"]["verdict"] == "infeasible"
     assert "torque_limits" in {s["family"] for s in optimal["diagnosis"]["shortfalls"]}
 
 

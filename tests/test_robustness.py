@@ -27,17 +27,17 @@ def test_the_suite_is_varied_enough():
 
 @pytest.mark.parametrize("case", FAST, ids=[c.name for c in FAST])
 def test_fast_case(case):
+    """What the tool promises for each case: solved with the margin held (exit 0), infeasible with the culprit
+    named (exit 1), or bad input naming the field (exit 2); never IPOPT's own status string."""
     row = robustness.run_case(case)
     if case.feasible:
-        # the stride 0.05 m case reached Max_Iter (and NaN) before the stance IK was made safe, the energy case
-        # before the energy became an epigraph
-        assert (row.status, row.exit_code) == ("Solve_Succeeded", 0)
+        assert (row.verdict, row.exit_code) == ("solved", 0), row.diagnosis
         assert row.margin_held, f"min ZMP margin {row.min_margin_m} m < required {row.required_margin_m} m"
         assert 0.0 < row.tau_sq_ratio < 1.0 or case.name == "fast_energy"  # τ² is only the objective elsewhere
-    elif row.status == "bad input":
+    elif row.verdict == "bad input":
         assert row.exit_code == 2 and row.diagnosis.startswith(case.culprit)
     else:
-        assert row.exit_code == 1 and row.status == "Infeasible_Problem_Detected"
+        assert (row.verdict, row.exit_code) == ("infeasible", 1), row.diagnosis
         assert row.notes["families"] == [case.culprit], row.diagnosis
         assert row.diagnosis.startswith(case.culprit)
     assert robustness.passed(case, row)

@@ -230,7 +230,12 @@ class OcpConfig:
     `coarse_nodes_per_phase` nodes per phase, solved from the baseline; its optimum, resampled, starts this grid
     with a small barrier parameter (ocp/coarse.py). On fine grids it saves iterations: N = 80 from the N = 10
     optimum took 22 instead of 46, 7.6–7.8 s with the coarse solve instead of 13.9–14.9 s (docs/optimisation.md
-    "Coarse-to-fine start")."""
+    "Coarse-to-fine start"). "file": the motion in `start_file`."""
+    start_file: str = ""
+    """For `start = "file"`: a trajectory file of the output contract (a `trajectory_optimal.npz`, or the
+    `start_optimal.npz` a run writes when its problem is feasible but IPOPT did not converge), on a schedule with the
+    same phases and swing legs; each phase is read at the same fraction of its duration. A relative path is
+    relative to the config file."""
     coarse_nodes_per_phase: int = 10
     """Nodes per phase of the coarse problem of `start = "coarse"`."""
     starts: int = 1
@@ -256,6 +261,16 @@ class OcpConfig:
     "Screened limit rows")."""
     limit_buffer_rad: float = 1e-3
     """Joint position limits tightened by this at the points, for the same reason [rad]."""
+    stall_iterations: int = 50
+    """Stop IPOPT when none of its last this many iterates came within 1e-2 (scaled rows) of feasibility, and let
+    the elastic problem decide whether the rows can hold (ocp/watchdog.py; every feasible case of
+    benchmarks/robustness.py was within 1.5e-3 after 17 iterations, the infeasible ones never below 2.6e-2). 0: off."""
+    divergence_factor: float = 1e4
+    """Stop IPOPT when the objective or the largest row violation exceeds this many times its value at the start
+    (floored at 1), or is not finite, and let the elastic problem decide (ocp/watchdog.py). 0: off."""
+    elastic_max_iter: int = 500
+    """The elastic problem's own iteration budget (checks/diagnose.py), whatever cap `[ocp.ipopt]` sets for the
+    solve; an elastic solve that ends without an answer is reported as undecided."""
     hessian: str = "exact"
     """"exact" (Pinocchio's second derivatives) or "limited-memory" (IPOPT's L-BFGS)."""
     route: str = "lifted"
@@ -350,13 +365,17 @@ class Config:
     servo: ServoConfig = field(default_factory=ServoConfig)
     source: str = ""  # path of the TOML file, set by load_config
 
-    def urdf_path(self) -> Path | None:
-        if not self.robot.urdf:
+    def relative_path(self, value: str) -> Path | None:
+        """A path given in the config: relative to the config file's folder; None when empty."""
+        if not value:
             return None
-        path = Path(self.robot.urdf)
+        path = Path(value)
         if not path.is_absolute() and self.source:
             path = Path(self.source).parent / path
         return path
+
+    def urdf_path(self) -> Path | None:
+        return self.relative_path(self.robot.urdf)
 
 
 # --- the ranges and words the checks enforce (and docs/configuration.md shows) ------------------------
@@ -408,7 +427,8 @@ BOUNDS: dict[type, dict[str, Bound]] = {
                 "coarse_nodes_per_phase": Bound(2, MAX_NODES_PER_PHASE, reason=_GRID_MEMORY),
                 "starts": Bound(1), "zmp_buffer_m": NON_NEGATIVE, "limit_resolves": Bound(0, 10),
                 "reach_buffer_m": NON_NEGATIVE,
-                "limit_buffer_rad": NON_NEGATIVE},
+                "limit_buffer_rad": NON_NEGATIVE, "stall_iterations": Bound(0),
+                "divergence_factor": Bound(0.0), "elastic_max_iter": Bound(1)},
     WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg")},
     GripConfig: {"radius_m": NON_NEGATIVE, "half_sizes_m": NON_NEGATIVE, "adhesion_N": NON_NEGATIVE,
                  "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
@@ -418,7 +438,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
 CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
     ExperimentConfig: {"gaits": ("baseline", "optimal")},
     BaselineConfig: {"schedule": ("paper", "experiment")},
-    OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline", "coarse"),
+    OcpConfig: {"scheme": ("hermite_simpson", "linear_acceleration"), "start": ("baseline", "coarse", "file"),
                 "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference", "fatrop"),
                 "limit_rows": ("all", "screened")},
     TrunkConfig: {"mode": ("paper", "free")},
@@ -436,6 +456,7 @@ RULES: dict[type, dict[str, str]] = {
     OcpConfig: {"nodes_per_phase": f"× points_per_interval × phases <= {MAX_CONSTRAINT_POINTS}",
                 "points_per_interval": "even", "ipopt": "what IPOPT accepts",
                 "coarse_nodes_per_phase": "< nodes_per_phase with start coarse",
+                "start_file": "an existing file with start file",
                 "hessian": "exact with route fatrop"},
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
@@ -590,6 +611,7 @@ def validate(cfg: Config) -> None:
     _require(points <= MAX_CONSTRAINT_POINTS, "ocp.nodes_per_phase",
              f"{o.nodes_per_phase} nodes × {o.points_per_interval} points per interval × {phases} phases = {points}"
              f" constraint points, more than {MAX_CONSTRAINT_POINTS} ({_GRID_MEMORY})")
+    _require(o.start != "file" or bool(o.start_file), "ocp.start_file", 'needs a trajectory file for start = "file"')
     _require(o.start != "coarse" or o.coarse_nodes_per_phase < o.nodes_per_phase, "ocp.coarse_nodes_per_phase",
              f"must be fewer than ocp.nodes_per_phase ({o.nodes_per_phase}) for start = \"coarse\", got "
              f"{o.coarse_nodes_per_phase}")

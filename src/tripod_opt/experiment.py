@@ -10,12 +10,11 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
 - 0 (`EXIT_OK`): every gait computed, every configured limit held on the
   fine and the output grid (`checks.verify.verify_limits`).
 - 1 (`EXIT_UNSOLVED`): no optimum; a finished run whose summary.json says why.
-  When IPOPT reports the problem infeasible (`problem.INFEASIBLE`), with a
-  diagnosis from the elastic re-solve (which constraint family, phase, time
-  and amount); when an iteration or time limit ended IPOPT (`problem.CAPPED`)
-  or it failed numerically, with the status, the iterations, the objective
-  and the constraint violation reached, and no diagnosis: a cap is not a
-  conflict of constraints.
+  However the solve ended (IPOPT's infeasibility verdict, a failed restoration, a cap, the watchdog's stall
+  or divergence stop, a numerical failure), the elastic problem decides (`checks.recovery.settle`): slack
+  needed — infeasible, with the diagnosis (family, phase, time, amount); none — feasible, solved once more
+  from the feasible point unless a cap the user set ended it, and when that fails too the feasible point is
+  written as `start_optimal.npz` for the next run (`ocp.start = "file"`); no elastic optimum — undecided.
 - 2 (`EXIT_BAD_INPUT`): bad input, one line naming the field, nothing written.
 - 4 (`EXIT_LIMIT_BROKEN`): an optimum whose motion breaks a configured limit
   (ZMP margin, reach, joint, velocity or torque limits, trunk box, grip) by
@@ -44,7 +43,8 @@ from pathlib import Path
 from tripod_opt.analysis.grip import grip_entry
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
-from tripod_opt.checks.diagnose import Diagnosis, diagnose
+from tripod_opt.checks.diagnose import Diagnosis
+from tripod_opt.checks.recovery import START_FILE, Settled, failure_text, settle
 from tripod_opt.checks.simulate import SimulationResult, simulate_gaits, simulation_summary
 from tripod_opt.checks.verify import (
     LIMIT_TOL,
@@ -59,15 +59,14 @@ from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
-from tripod_opt.motion.trajectory import sample_times
-from tripod_opt.ocp import continuation
+from tripod_opt.motion.trajectory import retimed, sample_times
 from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.report import report_markdown
-from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
+from tripod_opt.outputs.results import read_trajectory, staged_folder, write_json, write_trajectory
 
 EXIT_OK, EXIT_UNSOLVED, EXIT_BAD_INPUT, EXIT_LIMIT_BROKEN = 0, 1, 2, 4
 EXIT_INFEASIBLE = EXIT_UNSOLVED  # the older name: every run without an optimum, diagnosed or not
@@ -99,6 +98,7 @@ class Prepared:
     robot: Robot
     gait: Gait  # the experiment's schedule (the optimum's)
     baseline_gait: Gait  # the baseline's schedule
+    start: tuple[str, Motion] | None = None  # `ocp.start = "file"`: the motion of `ocp.start_file`
 
 
 def baseline_gait_config(cfg: Config) -> GaitConfig:
@@ -122,7 +122,18 @@ def prepare(cfg: Config) -> Prepared:
             # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
             field = f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m"
             raise ConfigError(field, str(exc)) from None
-    return Prepared(robot, gait, base_gait)
+    return Prepared(robot, gait, base_gait, _start_file(cfg, gait) if cfg.ocp.start == "file" else None)
+
+
+def _start_file(cfg: Config, gait: Gait) -> tuple[str, Motion]:
+    """The motion of `ocp.start_file` on the experiment's schedule; ConfigError when it cannot be one."""
+    path = cfg.relative_path(cfg.ocp.start_file)
+    if not path.is_file():
+        raise ConfigError("ocp.start_file", f"no such file: {path}")
+    try:
+        return f"file {path.name}", retimed(read_trajectory(path), gait)
+    except ValueError as exc:
+        raise ConfigError("ocp.start_file", str(exc)) from None
 
 
 def _solver_entry(result) -> dict:
@@ -137,9 +148,10 @@ class OptimalRun:
     entry: dict  # the summary.json entry of the optimum
     analysis: GaitAnalysis | None  # None when the OCP was not solved
     simulations: tuple[SimulationResult, SimulationResult] | None  # open loop, restarted; None if switched off
-    diagnosis: Diagnosis | None  # only when IPOPT reported the OCP infeasible
+    diagnosis: Diagnosis | None  # only when the elastic problem found the OCP infeasible
     result: OcpResult | None = None  # the solver's result: x and multipliers, a warm start for a neighbour
     limits_broken: bool = False  # the optimum breaks a configured limit on the fine or the output grid
+    feasible: Motion | None = None  # no optimum, but a feasible point (the elastic decision): written as a start
 
     @property
     def solved(self) -> bool:
@@ -177,29 +189,27 @@ def iteration_lines(log: Log, every: int = 5) -> Callable[[Iteration], None]:
     return report
 
 
-def failure_entry(ocp: GaitOcp, result: OcpResult) -> dict:
-    """What ended an unsolved, not infeasible, solve: status, iterations, objective and violation reached."""
+def _worst_at_points(ocp: GaitOcp, result: OcpResult) -> str:
     violated = sorted(((v, k) for k, v in result.worst_violation.items() if v > LIMIT_TOL), reverse=True)
     units = {f.name: f.unit for f in ocp.families}
-    worst = ", ".join(f"{k} {v:.3g} {units.get(k, '')}".rstrip() for v, k in violated[:3]) or "none"
-    row_violation = ocp.row_violation(result.x)
-    if result.outcome == "capped":
-        cap = {"Maximum_Iterations_Exceeded": f"its iteration limit (max_iter = {ocp.ipopt_options()['max_iter']})",
-               "Maximum_CpuTime_Exceeded": "its CPU time limit (max_cpu_time)",
-               "Maximum_WallTime_Exceeded": "its wall time limit (max_wall_time)"}[result.status]
-        what = f"IPOPT stopped at {cap}"
-        advice = "not a conflict of constraints: raise the limit under [ocp.ipopt], or start elsewhere"
-    elif result.outcome == "stopped":
-        what = "IPOPT was stopped on request (User_Requested_Stop)"
-        advice = "no diagnosis"
-    else:
-        what = f"IPOPT ended with {result.status}"
-        advice = "a numerical failure, not a report of infeasibility: no diagnosis"
-    text = (f"no optimum: {what} after {result.iterations} iterations; objective {result.objective:.6g} "
-            f"(1 = at the initial guess), largest row violation {row_violation:.2e} (scaled rows), worst at the "
-            f"constraint points: {worst}; {advice}")
-    return {"outcome": result.outcome, "status": result.status, "iterations": result.iterations,
-            "objective": result.objective, "row_violation": row_violation, "text": text}
+    return ", ".join(f"{k} {v:.3g} {units.get(k, '')}".rstrip() for v, k in violated[:3]) or "none"
+
+
+def unsolved_entry(settled: Settled, log: Log, start_file: str = "") -> dict:
+    """summary.json's entries of a run without an optimum, and what the user is told (on stderr too): how IPOPT
+    ended and what the elastic problem decided (`checks.recovery.failure_text`), with the diagnosis when the
+    verdict is infeasible."""
+    ocp, result, decision = settled.ocp, settled.result, settled.decision
+    text = failure_text(ocp, result, decision, _worst_at_points(ocp, result), start_file)
+    entry = {"verdict": decision.verdict, "recovery": settled.record,
+             "failure": {"outcome": result.outcome, "status": result.status, "iterations": result.iterations,
+                         "objective": result.objective, "row_violation": result.row_violation, "text": text}}
+    log.error(text)
+    if decision.verdict == "infeasible":
+        diagnosis = decision.diagnosis.text()
+        log.error(diagnosis)
+        entry.update({"diagnosis": decision.diagnosis.as_dict(), "diagnosis_text": diagnosis})
+    return entry
 
 
 # Families whose rows bound the physical value itself, so that moving a row bound by an amount moves the
@@ -227,7 +237,7 @@ class Unscreened:
     result: OcpResult
     verification: Verification
     record: dict | None  # for summary.json: None when nothing screened was crossed
-    infeasible: bool = False  # IPOPT found `ocp`, the problem with every row, infeasible: diagnose it
+    unsolved: Settled | None = None  # the problem with every row is infeasible: the elastic decision on it
 
 
 def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
@@ -237,8 +247,8 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
 
     Screening is a bet that these limits do not bind; this is where a lost bet is paid, with one more build and
     solve. When IPOPT finds the problem with every row infeasible, it is returned for the diagnosis (the limits
-    cannot hold with the rest); a solve that fails otherwise keeps the screened optimum, whose crossed limits are
-    then reported (exit 4)."""
+    cannot hold with the rest); a solve that fails otherwise (after `checks.recovery.settle`) keeps the screened
+    optimum, whose crossed limits are then reported (exit 4)."""
     crossed = _shortfalls(verification, ocp.screened)
     if not crossed:
         return Unscreened(ocp, cfg, result, verification, None)
@@ -248,17 +258,19 @@ def unscreen(prep: Prepared, ocp: GaitOcp, cfg: Config, result: OcpResult, verif
     full = GaitOcp(prep.robot, prep.gait, full_cfg, start=("screened optimum", functools.partial(ocp.trajectory,
                                                                                                result.x)),
                    progress=log)
-    full.build_solver(hooked=True)
-    again = full.solve(progress=iteration_lines(log))
-    record = {"crossed": crossed, "status": again.status, "iterations": again.iterations,
-              "solve_time_s": again.solve_time_s}
-    if again.outcome == "infeasible":
-        log.error(f"the problem with all limit rows is infeasible ({again.status})")
-        return Unscreened(full, full_cfg, again, verification, record, infeasible=True)
-    if not again.success:
-        log.error(f"the solve with all limit rows ended with {again.status}; keeping the screened optimum")
+    full.build_solver()
+    again = settle(prep.robot, prep.gait, full_cfg, full, full.solve(progress=iteration_lines(log)), log,
+                   iteration_lines(log))
+    record = {"crossed": crossed, "status": again.result.status, "iterations": again.result.iterations,
+              "solve_time_s": again.result.solve_time_s, "recovery": again.record}
+    if again.decision is not None and again.decision.verdict == "infeasible":
+        log.error("the problem with all limit rows is infeasible")
+        return Unscreened(again.ocp, full_cfg, again.result, verification, record, unsolved=again)
+    if not again.result.success:
+        log.error(f"the solve with all limit rows ended with {again.result.status}; keeping the screened optimum")
         return Unscreened(ocp, cfg, result, verification, record)
-    return Unscreened(full, full_cfg, again, verify_limits(full, again.x, cfg.output.dt_s, refine=10), record)
+    return Unscreened(again.ocp, full_cfg, again.result, verify_limits(again.ocp, again.result.x, cfg.output.dt_s,
+                                                                       refine=10), record)
 
 
 def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: Verification,
@@ -282,7 +294,7 @@ def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: V
             f"{len(rounds) + 1} of at most {cfg.ocp.limit_resolves})")
         margin = cfg.stability.zmp_margin_m + moved.get("zmp_margin", 0.0)
         raised = ocp.with_config(replace_section(cfg, "stability", zmp_margin_m=margin)).with_rows_moved_in(moved)
-        raised.build_solver(warm=True, hooked=True)
+        raised.build_solver(warm=True)
         again = raised.solve(warm=result, progress=iteration_lines(log))
         rounds.append({"shortfalls": short, "moved_in": dict(moved), "status": again.status,
                        "iterations": again.iterations, "solve_time_s": again.solve_time_s})
@@ -292,15 +304,6 @@ def tighten_limits(ocp: GaitOcp, cfg: Config, result: OcpResult, verification: V
         result = again
         verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)  # the configured limits
     return result, verification, rounds
-
-
-def _diagnosed(ocp: GaitOcp, result: OcpResult, entry: dict, log: Log) -> OptimalRun:
-    """The run of an OCP that IPOPT found infeasible: the elastic diagnosis, logged and in the entry."""
-    diagnosis = diagnose(ocp, progress=log)
-    text = diagnosis.text()
-    log.error(text)
-    entry.update({"diagnosis": diagnosis.as_dict(), "diagnosis_text": text})
-    return OptimalRun(entry, None, None, diagnosis, result)
 
 
 def _coarse_start(cfg: Config, prep: Prepared, log: Log) -> CoarseSolve:
@@ -315,18 +318,31 @@ def _coarse_start(cfg: Config, prep: Prepared, log: Log) -> CoarseSolve:
     return coarse
 
 
+def _unsolved(settled: Settled, entry: dict, log: Log, folder: Path | None) -> OptimalRun:
+    """The run of an OCP without an optimum: the elastic decision in the entry, the feasible point kept (written
+    by `run_experiment` as `folder`/START_FILE)."""
+    start_file = "" if settled.feasible_motion is None else str(folder / START_FILE if folder else START_FILE)
+    entry.update(unsolved_entry(settled, log, start_file))
+    diagnosis = settled.decision.diagnosis if settled.decision.verdict == "infeasible" else None
+    return OptimalRun(entry, None, None, diagnosis, settled.result, feasible=settled.feasible_motion)
+
+
 def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = None,
-                start: tuple[str, Motion] | None = None, warm: OcpResult | None = None) -> OptimalRun:
-    """Solve the OCP; verify and forward-simulate the optimum, or diagnose why there is none.
+                start: tuple[str, Motion] | None = None, warm: OcpResult | None = None,
+                folder: Path | None = None) -> OptimalRun:
+    """Solve the OCP; verify and forward-simulate the optimum, or say why there is none (the elastic decision).
 
     `start` replaces the baseline as the initial guess, `warm` is a result of the same NLP shape to start
-    from (primal and dual values); the study runner passes a neighbour's solution through them.
+    from (primal and dual values); the study runner passes a neighbour's solution through them. `folder` is the
+    results folder the run's files end up in (for the messages).
     """
-    coarse, near_optimum = None, False
-    if start is None and warm is None and cfg.ocp.start == "coarse":
+    coarse, near_optimum, first_start = None, False, start is None and warm is None
+    if first_start and cfg.ocp.start == "coarse":
         coarse = _coarse_start(cfg, prep, log)
         if coarse.result.success:  # else the baseline, as without a coarse start
             start, near_optimum = (coarse.name, coarse.motion), True
+    elif first_start and cfg.ocp.start == "file":
+        start = prep.start
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
     if ipopt_log is not None:
@@ -338,15 +354,13 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
             log("the NLP of this shape is already built in this process: reusing it and its solvers")
     else:
         ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=near_optimum)
-    build_s = ocp.build_solver(warm=warm is not None, hooked=True)
+    build_s = ocp.build_solver(warm=warm is not None)
     solver = "fatrop" if cfg.ocp.route == "fatrop" else "IPOPT"
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; {solver}'s solver "
         f"{'built' if build_s else 'reused'} ({build_s:.2f} s); solving (initial guess: {ocp.guess.source})")
-    result, starts = best_of_k(ocp, ocp.solve(warm=warm, progress=iteration_lines(log)), cfg, log)
-    continued = continuation.retry(prep.robot, prep.gait, cfg, result, log, iteration_lines(log)) if (
-        start is None and warm is None) else None
-    if continued is not None and continued.result is not None and continued.result.success:
-        ocp, result = continued.ocp, continued.result
+    first, starts = best_of_k(ocp, ocp.solve(warm=warm, progress=iteration_lines(log)), cfg, log)
+    settled = settle(prep.robot, prep.gait, cfg, ocp, first, log, iteration_lines(log), retry=first_start)
+    ocp, result, continued = settled.ocp, settled.result, settled.continued
     log(f"{solver}: {result.status} after {result.iterations} iterations, {result.solve_time_s:.2f} s "
         f"({result.bridge_time_s:.2f} s in the Pinocchio bridge)")
     entry = {"solver": _solver_entry(result), "cost_terms": result.cost_terms,
@@ -358,12 +372,10 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     if continued is not None:
         entry["continuation"] = continued.record
     entry["solver"]["outcome"] = result.outcome
-    if result.outcome == "infeasible":
-        return _diagnosed(ocp, result, entry, log)
+    if settled.record is not None:
+        entry["recovery"] = settled.record
     if not result.success:
-        entry["failure"] = failure_entry(ocp, result)
-        log.error(entry["failure"]["text"])
-        return OptimalRun(entry, None, None, None, result)
+        return _unsolved(settled, entry, log, folder)
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
@@ -372,8 +384,8 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         after = unscreen(prep, ocp, cfg, result, verification, log)
         if after.record is not None:
             entry["unscreened"] = after.record
-        if after.infeasible:
-            return _diagnosed(after.ocp, after.result, entry, log)
+        if after.unsolved is not None:
+            return _unsolved(after.unsolved, entry, log, folder)
         ocp, cfg, result, verification = after.ocp, after.cfg, after.result, after.verification  # the inputs if kept
     result, verification, resolves = tighten_limits(ocp, cfg, result, verification, log)
     if resolves or "unscreened" in entry:  # the optimum is the last solve's
@@ -418,12 +430,15 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             summary["gaits"]["baseline"] = gait_summary(prep.baseline_gait, analysis, None)
         optimal = None
         if "optimal" in cfg.experiment.gaits:
-            optimal = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log")
+            optimal = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log", folder=final)
             summary["gaits"]["optimal"] = optimal.entry
             if optimal.analysis is not None:
                 runs["optimal"] = (prep.gait, optimal.analysis)
             else:
                 status = EXIT_UNSOLVED
+            if optimal.feasible is not None:  # the next run may start from it (`ocp.start = "file"`)
+                feasible = optimal.feasible(sample_times(prep.gait, cfg.output.dt_s))
+                write_trajectory(out / START_FILE, analyse_gait(prep.robot, "feasible point", feasible))
             if optimal.limits_broken:
                 status = EXIT_LIMIT_BROKEN
         log("grip on the wall: least adhesion of every sample, for the [grip] pad and for point feet")

@@ -2,11 +2,12 @@
 
 The τ² problem is the best-behaved objective: smooth, well scaled, 26 iterations from the baseline on the
 default problem. Its optimum is a start from which the other objectives (peak |τ|, the energy, any weighted
-sum) are close to their own. When a run's objective is not τ² alone and IPOPT stops from the baseline
-without solving it and without declaring it infeasible (an iteration limit, a failed restoration, an
-evaluation error), `retry` solves the same problem with the τ² objective alone (same `acc_reg`), from the
-baseline, and then the configured objective from that optimum resampled (`GaitOcp(start=...)`,
-`warmstart.from_motion`). The τ² problem comes from `cache.problem_for`, shared with other runs of the process.
+sum) are close to their own. It is the last resort of `checks.recovery.settle`: when a run's objective is not
+τ² alone, IPOPT gave up on it by itself (not a cap the user set, not a stop on request), the elastic problem
+found it feasible and the solve from the elastic problem's feasible point failed too, `retry` solves the same
+problem with the τ² objective alone (same `acc_reg`), from the baseline, and then the configured objective
+from that optimum resampled (`GaitOcp(start=...)`, `warmstart.from_motion`). The τ² problem comes from
+`cache.problem_for`, shared with other runs of the process.
 
 It is a fallback, not the first attempt: with the energy as an epigraph (`costs.Energy`) every objective of
 `[ocp.weights]` solves the default problem directly, and neither start wins every time, in iterations or in
@@ -28,8 +29,8 @@ from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 
 START_NAME = "tau_sq optimum (continuation)"
-# IPOPT's own verdicts that another start cannot change: the constraints conflict, or the user stopped it
-FINAL_STATUSES = ("Infeasible_Problem_Detected", "User_Requested_Stop")
+# how a solve may end that another start should not change: a cap the user set, a stop the user asked for
+FINAL_OUTCOMES = ("capped", "stopped")
 
 
 def tau_sq_only(cfg: Config) -> bool:
@@ -38,8 +39,9 @@ def tau_sq_only(cfg: Config) -> bool:
 
 
 def applies(cfg: Config, first: OcpResult) -> bool:
-    """Whether a failed first solve (from the baseline) is retried from the τ² optimum."""
-    return not first.success and first.status not in FINAL_STATUSES and not tau_sq_only(cfg)
+    """Whether a failed solve of a feasible problem is retried from the τ² optimum (the elastic problem decides
+    feasibility before: `checks.recovery.settle`)."""
+    return not first.success and first.outcome not in FINAL_OUTCOMES and not tau_sq_only(cfg)
 
 
 def tau_sq_config(cfg: Config) -> Config:

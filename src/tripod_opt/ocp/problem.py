@@ -57,6 +57,7 @@ from tripod_opt.ocp.points import Points, TrunkEnds
 from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
+from tripod_opt.ocp.watchdog import Watchdog, WatchdogRule
 
 DEFAULT_IPOPT = {
     "max_iter": 1000,
@@ -136,9 +137,18 @@ class Rows:
         self.lower.append(np.asarray(lower, dtype=float))
         self.upper.append(np.asarray(upper, dtype=float))
 
+    @property
+    def size(self) -> int:
+        """Rows collected so far."""
+        return sum(lower.size for lower in self.lower)
+
 
 class Relaxation(Protocol):
-    """Turns a block's scaled rows into relaxed rows (elastic diagnosis); `objective` then adds its penalty."""
+    """Turns a block's scaled rows into relaxed rows (elastic diagnosis); `objective` then adds its penalty.
+    `starts` lists (variable, expression) pairs: the variable starts at the expression's value at the initial
+    guess (the slacks at the violation they relax)."""
+
+    starts: list
 
     def relax(self, block: ConstraintBlock, row: ca.MX, lower: np.ndarray, upper: np.ndarray,
               variables: Variables, rows: Rows) -> None: ...
@@ -180,6 +190,8 @@ class OcpResult:
     start: str
     lam_x: np.ndarray | None = None  # multipliers of the variable bounds, for a warm start
     lam_g: np.ndarray | None = None  # multipliers of the constraint rows
+    watchdog: str = ""  # why the watchdog stopped IPOPT ("stalled", "diverged"), "" when it did not
+    row_violation: float = float("nan")  # largest violation of a row's bounds at x (scaled rows)
 
     @property
     def stopped(self) -> bool:
@@ -188,10 +200,14 @@ class OcpResult:
 
     @property
     def outcome(self) -> str:
-        """What the status means for the run: "solved", "infeasible" (IPOPT found the rows cannot all hold),
-        "capped" (an iteration or time limit ended it), "stopped" (asked from outside) or "failed" (numerical)."""
+        """How IPOPT ended: "solved"; "infeasible" (IPOPT's own verdict that the rows cannot all hold, locally);
+        "capped" (an iteration or time limit); "stalled" or "diverged" (the watchdog stopped it, `watchdog.py`);
+        "stopped" (asked from outside) or "failed" (a numerical failure). Only "solved" is an answer: what the
+        others mean for the problem is the elastic problem's decision (`checks.diagnose.decide`)."""
         if self.success:
             return "solved"
+        if self.watchdog:
+            return self.watchdog
         if self.status in INFEASIBLE:
             return "infeasible"
         if self.status in CAPPED:
@@ -211,15 +227,24 @@ class Iteration:
 
 
 class _IterationHook(ca.Callback):
-    """nlpsol's `iteration_callback`: reports each iteration and stops IPOPT when `should_stop()` says so."""
+    """nlpsol's `iteration_callback`: reports each iteration, and stops IPOPT when `should_stop()` says so or the
+    watchdog (`watchdog.py`: stalled far from feasibility, or diverging) trips."""
 
-    def __init__(self, n_x: int, n_g: int, n_p: int, progress, should_stop):
+    def __init__(self, n_x: int, n_g: int, n_p: int):
         ca.Callback.__init__(self)
         self.sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "p": n_p, "lam_p": n_p, "f": 1}
-        self.progress, self.should_stop, self.count = progress, should_stop, 0
-        self.bounds: tuple[np.ndarray, np.ndarray] | None = None  # (lbg, ubg) of the solve, set by solve()
+        self.progress: Callable[[Iteration], None] | None = None
+        self.should_stop: Callable[[], bool] | None = None
+        self.watchdog: Watchdog | None = None
+        self.count = 0
+        self.bounds: tuple[np.ndarray, np.ndarray] | None = None  # (lbg, ubg) of the solve, set by `start`
         self.started = time.perf_counter()
         self.construct("iteration_hook", {})
+
+    def start(self, bounds: tuple[np.ndarray, np.ndarray], progress, should_stop, watchdog: Watchdog) -> None:
+        """Set up the hook for one solve."""
+        self.bounds, self.progress, self.should_stop, self.watchdog = bounds, progress, should_stop, watchdog
+        self.count, self.started = 0, time.perf_counter()
 
     def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
@@ -240,14 +265,18 @@ class _IterationHook(ca.Callback):
         self.count += 1
         if _SigintDuringSolve.pending:  # Ctrl-C arrived while no Python callback ran: stop at this iteration
             return [1]
-        if self.progress is not None:
-            violation = float("nan")
-            if self.bounds is not None and self.sizes["g"]:
-                g = np.asarray(arg[2]).ravel()
+        violation = 0.0
+        if self.bounds is not None and self.sizes["g"]:
+            g = np.asarray(arg[2]).ravel()
+            with np.errstate(invalid="ignore"):
                 violation = float(np.max(np.maximum(self.bounds[0] - g, g - self.bounds[1]), initial=0.0))
-            self.progress(Iteration(self.count - 1, float(arg[1]), max(violation, 0.0),
+        objective = float(arg[1])
+        if self.progress is not None:
+            self.progress(Iteration(self.count - 1, objective, max(violation, 0.0),
                                     time.perf_counter() - self.started))
-        return [1 if self.should_stop is not None and self.should_stop() else 0]
+        tripped = self.watchdog is not None and self.watchdog(objective, violation)
+        asked = self.should_stop is not None and self.should_stop()
+        return [1 if tripped or asked else 0]
 
 
 class _Stages:
@@ -545,8 +574,7 @@ class GaitOcp:
                 row = block.expr / ca.DM(block.scale)
                 lo, hi = block.lower / block.scale, block.upper / block.scale
                 if self.relaxation is None or family.hard or block.hard:
-                    start = sum(lower.size for lower in rows.lower)
-                    self.block_rows.append(slice(start, start + block.size))
+                    self.block_rows.append(slice(rows.size, rows.size + block.size))
                     rows.add(row, lo, hi)
                 else:
                     self.block_rows.append(None)
@@ -564,8 +592,7 @@ class GaitOcp:
                 self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
         for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
             rows.add(expr, lo, hi)
-        self._cost_starts = [(next(k for k, sym in enumerate(variables.syms) if sym is var), value)
-                             for var, value in extra.starts]
+        self._cost_starts = list(extra.starts)
         return sum((self.params.add(f"weight.{name}", getattr(weights, name)) * term
                     for name, term in self.terms.items()), self.sym(0))
 
@@ -588,7 +615,11 @@ class GaitOcp:
         self._value_functions: dict[str, ca.Function] = {}
         self._solvers: dict[tuple, tuple] = {}
         offsets = np.cumsum([0, *(int(sym.numel()) for sym in variables.syms)])
-        for k, value in self._cost_starts:  # cost variables that start at a value of the start's motion
+        # variables that start at a value of the start's motion: the energy's epigraph, the elastic slacks (these
+        # read the other variables' starts, so they are set after them)
+        starts = [*self._cost_starts, *(getattr(self.relaxation, "starts", None) or ())]
+        for var, value in starts:
+            k = next(k for k, sym in enumerate(variables.syms) if sym is var)
             self.x0[offsets[k]:offsets[k + 1]] = self.values(self.x0, value, self.params.array())[0].ravel(order="F")
         self.p0 = self._scaled(self.params.array())
         self.objective_scale = float(self.p0[-1])
@@ -689,26 +720,30 @@ class GaitOcp:
         opts.update(self.cfg.ocp.ipopt)
         return opts
 
-    def build_solver(self, warm: bool = False, hooked: bool = False) -> float:
-        """Build the IPOPT solver that `solve` (with a warm start, or with a progress hook) will use, once;
-        returns the seconds it took (0 when it was already built)."""
+    def build_solver(self, warm: bool = False) -> float:
+        """Build the IPOPT solver that `solve` (with a warm start or not) will use, once; returns the seconds it
+        took (0 when it was already built)."""
         if self.cfg.ocp.route == "fatrop":
             return build_stagewise(self)
         options = self.ipopt_options(warm)
-        if (repr(sorted(options.items())), hooked) in self._solvers:
+        if repr(sorted(options.items())) in self._solvers:
             return 0.0
         start = time.perf_counter()
-        self._solver(options, hooked)
+        self._solver(options)
         return time.perf_counter() - start
 
-    def _solver(self, options: dict, hooked: bool) -> tuple:
-        """nlpsol for these IPOPT options, built once and kept (with the callbacks it must outlive)."""
-        key = (repr(sorted(options.items())), hooked)
+    def watchdog_rule(self) -> WatchdogRule:
+        """When IPOPT is stopped early (`watchdog.py`): `ocp.stall_iterations` and `ocp.divergence_factor`."""
+        return WatchdogRule(self.cfg.ocp.stall_iterations, self.cfg.ocp.divergence_factor)
+
+    def _solver(self, options: dict) -> tuple:
+        """nlpsol for these IPOPT options, built once and kept (with the callbacks it must outlive). Every solver
+        has the iteration hook: the watchdog watches every solve."""
+        key = repr(sorted(options.items()))
         if key not in self._solvers:
-            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size, None, None) if hooked else None
-            solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0}
-            if hook is not None:
-                solver_options["iteration_callback"] = hook
+            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size)
+            solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0,
+                              "iteration_callback": hook}
             functions = None
             if self.lifted:
                 functions = nlp_functions(self.nlp, self.p0.size)
@@ -738,10 +773,9 @@ class GaitOcp:
             if warm.x.size != self.x.numel() or warm.lam_g is None or warm.lam_g.size != self.g.numel():
                 raise ValueError("warm start: the previous solution has another NLP shape")
             start_args = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
-        solver, hook, _ = self._solver(options, hooked=progress is not None or should_stop is not None)
-        if hook is not None:
-            hook.progress, hook.should_stop, hook.count = progress, should_stop, 0
-            hook.bounds, hook.started = (self.lbg, self.ubg), time.perf_counter()
+        solver, hook, _ = self._solver(options)
+        watchdog = self.watchdog_rule().watch()
+        hook.start((self.lbg, self.ubg), progress, should_stop, watchdog)
         self.bridge.stats.reset()
         start = time.perf_counter()
         with _SigintDuringSolve():
@@ -750,9 +784,10 @@ class GaitOcp:
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         x = np.array(sol["x"]).ravel()
+        success = status in SUCCESS
         return OcpResult(
             status=status,
-            success=status in SUCCESS,
+            success=success,
             iterations=int(stats.get("iter_count", -1)),
             solve_time_s=elapsed,
             bridge_time_s=self.bridge.stats.total_seconds,
@@ -763,6 +798,8 @@ class GaitOcp:
             start=self.guess.source if warm is None else "previous solution",
             lam_x=np.array(sol["lam_x"]).ravel(),
             lam_g=np.array(sol["lam_g"]).ravel(),
+            watchdog="" if success else watchdog.reason,
+            row_violation=self.row_violation(x),
         )
 
     def row_violation(self, x: np.ndarray) -> float:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tripod_opt.analysis.metrics import GaitAnalysis
+from tripod_opt.motion.trajectory import Trajectory
 
 
 def _json_safe(value):
@@ -53,6 +54,20 @@ def write_trajectory(path: Path, analysis: GaitAnalysis) -> None:
     )
 
 
+def read_trajectory(path: Path) -> Trajectory:
+    """The motion of a trajectory file of the contract (`write_trajectory`'s arrays t, q, v, a, phase, swing_leg,
+    footholds). Raises ValueError naming what is missing or malformed."""
+    try:
+        with np.load(path) as data:
+            arrays = {name: np.asarray(data[name]) for name in ("t", "q", "v", "a", "phase", "swing_leg", "footholds")}
+    except KeyError as exc:
+        raise ValueError(f"{path} has no array {exc}: not a trajectory file of the output contract") from None
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path} cannot be read as a trajectory file ({exc})") from None
+    ints = ("phase", "swing_leg")
+    return Trajectory(**{k: v.astype(int) if k in ints else v.astype(float) for k, v in arrays.items()})
+
+
 @contextmanager
 def staged_folder(final: Path):
     """Yield a temporary folder; on normal exit it replaces `final`, on error it is removed."""
@@ -69,7 +84,8 @@ def staged_folder(final: Path):
 
 
 # What a run writes (docs/model.md "Outputs"); anything else in a results folder is the user's.
-PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "*.png", "*.gif")
+PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "start_*.npz", "*.png",
+                 "*.gif")
 
 
 def written_by_the_package(name: str) -> bool:

@@ -1,0 +1,68 @@
+"""When to stop IPOPT early: a solve that has stalled far from feasibility, or that is diverging.
+
+IPOPT proves a problem infeasible only by converging its restoration phase to a stationary point of the
+violation, and on this problem that took 233–714 iterations on one machine and never happened within 1000 on
+another (a 60 mm ZMP margin at 4 nodes per phase diverged to an objective of 1e13 instead): whether a user
+heard the truth depended on IPOPT's path. So a solve is stopped as soon as it is clearly not converging and
+the elastic problem (`checks.diagnose`) decides what the user is told. Both rules read only what every
+iteration reports — the objective (scaled: 1 at the initial guess) and the largest row violation (scaled
+rows, as IPOPT sees them):
+
+- **stalled**: no iterate of the last `window` iterations came within `STALL_VIOLATION` of feasibility.
+  Measured on the 31 feasible and infeasible cases of `benchmarks/robustness.py` (every objective, grids of
+  4 to 16 nodes, from the baseline): every feasible solve had a row violation below 1e-2 within 17 iterations
+  and never spent 50 iterations in a row above 1.5e-3 afterwards, while the three infeasible ones never once
+  came below 2.6e-2. A window of 50 stops those at iteration 49 (a window of 40 would also have stopped a
+  feasible 3-2-1 leg order at iteration 66).
+- **diverged**: the objective or the violation above `factor` times its value at the start (floored at 1), or
+  not finite. The feasible solves never went above 63 times the start's objective or 7 times its violation;
+  once a solve blows up it passes 1e4 within a few iterations (830 to 1.5e6 in 25).
+
+A stop is not a verdict: the elastic problem decides whether the rows can hold, and a feasible problem is
+solved again from the elastic problem's feasible point (`experiment.run_optimal`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+STALL_VIOLATION = 1e-2  # scaled rows: 1 % of a row's physical scale
+
+
+@dataclass(frozen=True)
+class WatchdogRule:
+    """The two rules' numbers (`ocp.stall_iterations`, `ocp.divergence_factor`); 0 switches a rule off."""
+
+    window: int = 50  # iterations
+    factor: float = 1e4  # × the start's objective and violation
+
+    def watch(self) -> Watchdog:
+        return Watchdog(self)
+
+
+class Watchdog:
+    """The state of one solve under a `WatchdogRule`: call it at every iteration; `reason` says why it tripped."""
+
+    def __init__(self, rule: WatchdogRule):
+        self.rule = rule
+        self.reason = ""  # "stalled", "diverged" or "" (not tripped)
+        self._recent: deque[float] = deque(maxlen=max(rule.window, 1))
+        self._start: tuple[float, float] | None = None
+
+    def __call__(self, objective: float, violation: float) -> bool:
+        """Record one iteration; True when the solve should stop."""
+        if self.reason:
+            return True
+        if self._start is None:
+            self._start = (max(abs(objective), 1.0), max(violation, 1.0))
+        if self.rule.factor > 0 and (not (math.isfinite(objective) and math.isfinite(violation))
+                                     or objective > self.rule.factor * self._start[0]
+                                     or violation > self.rule.factor * self._start[1]):
+            self.reason = "diverged"
+        self._recent.append(violation)
+        if (self.rule.window > 0 and len(self._recent) == self.rule.window
+                and min(self._recent) > STALL_VIOLATION):
+            self.reason = self.reason or "stalled"
+        return bool(self.reason)

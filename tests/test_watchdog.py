@@ -1,0 +1,61 @@
+"""The watchdog's two rules (ocp/watchdog.py) on made-up iteration histories, and in a real solve."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from problems import build, transfer_schedule
+from tripod_opt.ocp.watchdog import STALL_VIOLATION, WatchdogRule
+
+
+def _run(rule: WatchdogRule, history: list[tuple[float, float]]) -> tuple[int | None, str]:
+    """The iteration at which the watchdog trips on `history` (objective, violation), and why."""
+    dog = rule.watch()
+    for k, (objective, violation) in enumerate(history):
+        if dog(objective, violation):
+            return k, dog.reason
+    return None, dog.reason
+
+
+def test_a_solve_that_stays_far_from_feasibility_is_stalled_after_the_window():
+    history = [(1.0 + k, 0.05) for k in range(200)]
+    assert _run(WatchdogRule(window=50), history) == (49, "stalled")
+
+
+def test_one_iterate_near_feasibility_in_the_window_keeps_it_going():
+    near = [(1.0, 0.05)] * 40 + [(1.0, STALL_VIOLATION / 2)] + [(1.0, 0.05)] * 49
+    assert _run(WatchdogRule(window=50), near) == (None, "")
+    assert _run(WatchdogRule(window=50), near + [(1.0, 0.05)]) == (90, "stalled")
+
+
+def test_a_converging_solve_is_never_stopped():
+    history = [(1.0 / (k + 1), 0.5 * 0.7**k) for k in range(300)]
+    assert _run(WatchdogRule(), history) == (None, "")
+
+
+@pytest.mark.parametrize("history,tripped_at", [
+    ([(1.0, 0.5), (2e4, 0.1)], 1),  # objective past 1e4 × its start (floored at 1)
+    ([(0.2, 0.5), (9e3, 0.1), (1.1e4, 0.1)], 2),  # the floor: 1e4 × max(0.2, 1)
+    ([(1.0, 3.0), (1.0, 2.9e4), (1.0, 3.1e4)], 2),  # violation past 1e4 × 3
+    ([(1.0, 0.5), (math.nan, 0.5)], 1),
+    ([(1.0, 0.5), (1.0, math.inf)], 1),
+])
+def test_divergence_is_caught_at_once(history, tripped_at):
+    assert _run(WatchdogRule(), history) == (tripped_at, "diverged")
+
+
+def test_zero_switches_a_rule_off():
+    assert _run(WatchdogRule(window=0), [(1.0, 0.05)] * 300) == (None, "")
+    assert _run(WatchdogRule(factor=0.0), [(1.0, 0.5), (1e9, 1e9)]) == (None, "")
+
+
+def test_a_solve_the_watchdog_stops_says_so():
+    """The paper's trunk line with a 5 mm ZMP margin is infeasible; IPOPT does not find the rows feasible, and
+    the watchdog stops it at the end of its first window instead of running on to IPOPT's own verdict."""
+    ocp = build(nodes=3, margin=0.005, phases=transfer_schedule())
+    result = ocp.solve()
+    assert not result.success and result.outcome == "stalled"
+    assert result.iterations < ocp.cfg.ocp.stall_iterations
+    assert result.row_violation > STALL_VIOLATION
