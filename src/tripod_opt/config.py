@@ -148,6 +148,9 @@ class OutputConfig:
     """Write the GIF of one cycle per gait."""
     figures: bool = True
     """Write the PNG figures (false: numbers only, for quick iterations; about half a run's time without the GIF)."""
+    replay: bool = True
+    """Write replay_<gait>.html, the cycle in 3-D in a browser, offline (outputs/replay.py; about 0.2 s a gait
+    and 0.3 s to load the viewer)."""
     simulate: bool = True
     """Forward-simulate the optimal torques (open loop, and restarted every 0.1 s)."""
     simulation_dt_s: float = 1e-3
@@ -334,6 +337,27 @@ class ServoConfig:
     """Speed at zero torque [rad/s]. 0: the URDF's velocity limit."""
     rated_torque_Nm: float = 0.0
     """Continuous (thermal) torque the RMS torque must stay under [N m]; 0: not checked."""
+    command_period_s: float = 0.02
+    """Period of the servo commands in commands_<gait>.csv and gait_<gait>.h [s]. Default: the 20 ms (50 Hz) PWM
+    frame of the SG90 datasheet."""
+    neutral_pulse_us: tuple[float, ...] = (1500.0,) * 6
+    """Pulse [µs] that puts each joint's servo at its centre, joints hip_1, knee_1, hip_2, knee_2, hip_3, knee_3.
+    Default: 1500 µs, the SG90 datasheet's middle position."""
+    us_per_rad: tuple[float, ...] = (2000.0 / math.pi,) * 6
+    """Pulse change per radian the servo turns [µs/rad], per joint. Default: 2000 µs over π rad, the 500–2500 µs
+    that drives an SG90-class servo through its 180° (its datasheet's nominal 1–2 ms for ±90° is often short of
+    the travel: measure yours)."""
+    direction: tuple[int, ...] = (1,) * 6
+    """+1 when a longer pulse turns the joint the positive way (counter-clockwise seen from the robot's side of
+    the wall, docs/model.md "Frames and coordinates"), −1 when its servo is mounted the other way round."""
+    horn_offset_rad: tuple[float, ...] = (0.0, -1.45, 0.0, 1.45, 0.0, 1.45)
+    """Joint angle at the servo's centre (the neutral pulse) [rad]: where the horn was fixed relative to the
+    joint's zero; pulse = neutral_pulse_us + direction × us_per_rad × (q − horn_offset_rad). Default: hips at
+    their zero, knees at ±1.45 rad, the middle of their IK branch (0 to ±2.9 rad for robot.knee_branch
+    (−1, +1, +1)): every angle within the URDF's limits then fits the default ±90° travel."""
+    pulse_range_us: tuple[float, ...] = (500.0, 2500.0)
+    """[shortest, longest] pulse the servos take [µs]; a command outside it is an error naming the joint and the
+    time (README "Exit statuses": exit 2 for the baseline, found before any solve, exit 4 for an optimum)."""
 
 
 @dataclass(frozen=True)
@@ -412,7 +436,10 @@ BOUNDS: dict[type, dict[str, Bound]] = {
     WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg")},
     GripConfig: {"radius_m": NON_NEGATIVE, "half_sizes_m": NON_NEGATIVE, "adhesion_N": NON_NEGATIVE,
                  "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
-    ServoConfig: {name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
+    ServoConfig: {**{name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
+                  "command_period_s": Bound(0.0, 1.0, low_open=True, reason="a servo frame, not a phase"),
+                  "neutral_pulse_us": POSITIVE, "us_per_rad": POSITIVE, "pulse_range_us": NON_NEGATIVE,
+                  "horn_offset_rad": Bound(-math.pi, math.pi)},
 }
 
 CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
@@ -440,6 +467,8 @@ RULES: dict[type, dict[str, str]] = {
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
+    ServoConfig: {**{key: "6 values" for key in ("neutral_pulse_us", "us_per_rad", "horn_offset_rad")},
+                  "direction": "6 values, each 1 or -1", "pulse_range_us": "lower < upper, neutral_pulse_us inside"},
 }
 
 SECTIONS: dict[type, str] = {}  # dataclass → its dotted table name, e.g. TrunkConfig → "ocp.trunk"
@@ -624,6 +653,17 @@ def validate_grip(cfg: GripConfig, section: str = "grip") -> None:
 def validate_servo(cfg: ServoConfig) -> None:
     """Range checks of a `[servo]` table; raises ConfigError with the dotted field name."""
     check_table(cfg, "servo")
+    for key in ("neutral_pulse_us", "us_per_rad", "direction", "horn_offset_rad"):
+        value = getattr(cfg, key)
+        _require(len(value) == 6, f"servo.{key}", f"needs one value per joint (6), got {fmt(value)}")
+    for k, sign in enumerate(cfg.direction):
+        _require(sign in (-1, 1), f"servo.direction[{k}]", f"must be +1 or -1, got {sign}")
+    low, high = (cfg.pulse_range_us + (0.0, 0.0))[:2]
+    _require(len(cfg.pulse_range_us) == 2 and low < high, "servo.pulse_range_us",
+             f"needs [lower, upper] with lower < upper, got {fmt(cfg.pulse_range_us)}")
+    for k, pulse in enumerate(cfg.neutral_pulse_us):
+        _require(low <= pulse <= high, f"servo.neutral_pulse_us[{k}]",
+                 f"{fmt(pulse)} µs is outside pulse_range_us {fmt(cfg.pulse_range_us)}")
 
 
 # --- IPOPT's own options -------------------------------------------------------------------------

@@ -66,8 +66,10 @@ from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
+from tripod_opt.outputs.replay import write_replays
 from tripod_opt.outputs.report import report_markdown
 from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
+from tripod_opt.outputs.servo_commands import check_baseline, write_commands
 
 EXIT_OK, EXIT_UNSOLVED, EXIT_BAD_INPUT, EXIT_LIMIT_BROKEN = 0, 1, 2, 4
 EXIT_INFEASIBLE = EXIT_UNSOLVED  # the older name: every run without an optimum, diagnosed or not
@@ -122,7 +124,13 @@ def prepare(cfg: Config) -> Prepared:
             # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
             field = f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m"
             raise ConfigError(field, str(exc)) from None
+    check_baseline(cfg.servo, base_gait, baseline_motion(cfg, robot, base_gait))  # the calibration holds it
     return Prepared(robot, gait, base_gait)
+
+
+def baseline_motion(cfg: Config, robot: Robot, gait: Gait) -> Callable:
+    """The paper's gait at any times, as its LSPB swing and stance IK define it."""
+    return lambda t: baseline_trajectory(robot, gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction, t=t)
 
 
 def _solver_entry(result) -> dict:
@@ -140,6 +148,7 @@ class OptimalRun:
     diagnosis: Diagnosis | None  # only when IPOPT reported the OCP infeasible
     result: OcpResult | None = None  # the solver's result: x and multipliers, a warm start for a neighbour
     limits_broken: bool = False  # the optimum breaks a configured limit on the fine or the output grid
+    motion: Callable | None = None  # t ↦ Trajectory as the transcription defines it (`GaitOcp.trajectory`)
 
     @property
     def solved(self) -> bool:
@@ -388,15 +397,15 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     if verification.broken:
         log.error(limits_text(verification.broken))
     broken = bool(verification.broken)
+    motion = functools.partial(ocp.trajectory, result.x)
     if not cfg.output.simulate:
-        return OptimalRun(entry, analysis, None, None, result, broken)
+        return OptimalRun(entry, analysis, None, None, result, broken, motion)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
-    motion = functools.partial(ocp.trajectory, result.x)
     open_loop, restarted = simulate_gaits(prep.robot, prep.gait, motion, dt_s=dt, restarts=(None, 0.1))
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken, motion)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -432,6 +441,14 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             summary["gaits"][name]["grip"] = entry
         for name, (_, analysis) in runs.items():
             write_trajectory(out / f"trajectory_{name}.npz", analysis)
+        plans = {name: (gait, baseline_motion(cfg, prep.robot, gait) if name == "baseline" else optimal.motion)
+                 for name, (gait, _) in runs.items()}
+        for name, entry in write_commands(out, cfg.servo, plans, log).items():
+            summary["gaits"][name]["commands"] = entry
+            status = EXIT_LIMIT_BROKEN if not entry["written"] else status  # only an optimum's: see prepare
+        if cfg.output.replay:
+            log(f"writing the 3-D replays ({', '.join(f'replay_{name}.html' for name in runs)})")
+            write_replays(out, prep.robot, runs)
         servo = servo_spec(cfg.servo, prep.robot)
         sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
         for name, (_, joints) in sizing.items():

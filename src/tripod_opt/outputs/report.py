@@ -59,6 +59,12 @@ def report_markdown(summary: dict) -> str:
               if g.get("limits") and not g["limits"]["held"]]
     if broken:
         lines[2:2] = ["**Configured limits broken** (exit status 4): " + "; ".join(broken) + ".", ""]
+    unsent = [f"`{name}`: " + "; ".join(f"{f['joint']} at t = {f['time_s']:.3f} s ({f['pulse_us']} µs)"
+                                         for f in g["commands"]["out_of_range"])
+              for name, g in gaits.items() if g.get("commands") and not g["commands"]["written"]]
+    if unsent:
+        lines[2:2] = ["**Servo commands not written**, pulses outside `servo.pulse_range_us` (exit status 4): "
+                      + "; ".join(unsent) + ".", ""]
     lines.append("| quantity | " + " | ".join(names) + " |")
     lines.append("|---|" + "---|" * len(names))
 

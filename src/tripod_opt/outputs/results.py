@@ -69,7 +69,8 @@ def staged_folder(final: Path):
 
 
 # What a run writes (docs/model.md "Outputs"); anything else in a results folder is the user's.
-PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "*.png", "*.gif")
+PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "*.png", "*.gif",
+                 "commands_*.csv", "gait_*.h", "replay_*.html")
 
 
 def written_by_the_package(name: str) -> bool:
