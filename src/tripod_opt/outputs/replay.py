@@ -155,7 +155,7 @@ def _rgb(hex_colour: int) -> tuple[float, float, float]:
 def _material(hex_colour: int, opacity: float = 1.0):
     import meshcat.geometry as mg
 
-    material = mg.MeshLambertMaterial(color=hex_colour)
+    material = mg.MeshPhongMaterial(color=hex_colour)  # the material Pinocchio gives the links: one shader
     if opacity < 1.0:
         material.transparent, material.opacity = True, opacity
     return material
