@@ -6,6 +6,7 @@ import json
 import os
 import signal
 
+import numpy as np
 import pytest
 
 from tripod_opt import cli
@@ -14,6 +15,7 @@ from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, drawing_jobs, prep
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache
 from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.outputs.servo_commands import read_csv
 
 PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
           {"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 2, "duration_s": 1.7},
@@ -36,6 +38,7 @@ zmp_margin_m = 0.005
 
 [output]
 animation = false
+replay = false
 simulation_dt_s = 0.005
 
 [ocp]
@@ -92,6 +95,11 @@ def test_same_config_same_summary(tmp_path, capsys):
             assert len(build) == len(BUILD_STAGES), build
             assert all(line.startswith(f"OCP: {stage}") for line, stage in zip(build, BUILD_STAGES)), build
             assert all(line.endswith(" s)") for line in build)  # every stage with its seconds
+        # the optimum's commands are its own motion at k · 20 ms: every other 10 ms sample of its trajectory file
+        t, rad, _, _ = read_csv(results / "small" / "commands_optimal.csv")
+        planned = np.load(results / "small" / "trajectory_optimal.npz")
+        assert np.abs(rad - planned["q"][: 2 * t.size : 2, 3:]).max() < 1e-9
+        assert not list((results / "small").glob("replay_*"))  # output.replay = false
     first, second = (_without_timings(s) for s in summaries)
     limits = first["gaits"]["optimal"]["limits"]
     assert not limits["held"] and "zmp_margin (output grid)" in limits["broken"]
@@ -240,3 +248,42 @@ def test_the_drawing_jobs_follow_the_two_output_switches(tmp_path, figures, anim
     assert "write_animation" not in pngs
     assert ("fig3_decomposition" in pngs and "write_grip_figures" in pngs and "plot_servo" in pngs) == figures
     assert (len(pngs) > 0) == figures
+
+
+# horn offsets at the middle of the baseline's joint ranges and a ±0.47 rad range (±300 µs): the baseline fits, an
+# optimum that swings its joints over a radian does not
+NARROW_SERVO = """
+[servo]
+horn_offset_rad = [1.03, -1.503, -1.016, 1.662, -0.509, 1.019]
+pulse_range_us = [1200.0, 1800.0]
+"""
+
+
+def test_an_optimum_the_servos_cannot_follow_exits_4_without_its_command_files(tmp_path, capsys):
+    """N = 4 holds every configured limit (exit 0 with the default calibration); with the narrow servo range the
+    run is written with the baseline's commands (its own 10 ms samples at every other row) and the replays of
+    both gaits, but not the optimum's commands: exit 4, the joint and the time on stderr, in report.md and in
+    summary.json."""
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION.replace("nodes_per_phase = 3", "nodes_per_phase = 4")
+                    .replace("replay = false", "figures = false") + NARROW_SERVO)
+    assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == EXIT_LIMIT_BROKEN
+    folder = tmp_path / "small"
+    summary = json.loads((folder / "summary.json").read_text())
+    optimal = summary["gaits"]["optimal"]
+    assert optimal["limits"]["held"] and summary["exit_status"] == EXIT_LIMIT_BROKEN  # the servos alone
+    assert not optimal["commands"]["written"]
+    assert not (folder / "commands_optimal.csv").exists() and not (folder / "gait_optimal.h").exists()
+    assert (folder / "gait_baseline.h").is_file()
+    worst = optimal["commands"]["out_of_range"][0]
+    assert worst["joint"] in ("hip_1", "knee_1", "hip_2", "knee_2", "hip_3", "knee_3")
+    assert not 1200 <= worst["pulse_us"] <= 1800
+    line = f"{worst['joint']} at t = {worst['time_s']:.3f} s"
+    assert line in capsys.readouterr().err and line in (folder / "report.md").read_text()
+    assert "Servo commands not written" in (folder / "report.md").read_text()
+    t, rad, _, pulse = read_csv(folder / "commands_baseline.csv")
+    planned = np.load(folder / "trajectory_baseline.npz")
+    assert np.abs(rad - planned["q"][: 2 * t.size : 2, 3:]).max() < 1e-9 and pulse.min() >= 1200
+    assert summary["gaits"]["baseline"]["commands"]["written"]
+    for name in ("baseline", "optimal"):
+        assert "MeshCat.Viewer" in (folder / f"replay_{name}.html").read_text()

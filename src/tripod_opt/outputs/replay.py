@@ -265,7 +265,11 @@ def _meshcat_visualizer() -> type:
 
 def replay_html(robot: Robot, gait: Gait, analysis: GaitAnalysis, title: str) -> str:
     """The page: MeshCat's viewer bundle, the recorded commands, the legend and the time display."""
-    import meshcat
+    import warnings
+
+    with warnings.catch_warnings():  # meshcat imports its server module, which uses pyzmq's deprecated ioloop
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import meshcat
 
     MeshcatVisualizer = _meshcat_visualizer()  # noqa: N806 - a class
 
