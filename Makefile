@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 PEERS_VENV := .venv-peers
 PEERS_STAMP := $(PEERS_VENV)/.installed
 
-.PHONY: demo test lint bench robustness peers ext clean
+.PHONY: demo test lint bench robustness peers mujoco ext clean
 
 EXT_LIB := src/tripod_opt/model/_rnea2.so
 EXT_DEPS := $(VENV)/.ext-installed
@@ -63,6 +63,12 @@ $(PEERS_STAMP): pyproject.toml
 
 peers: $(PEERS_STAMP)
 	$(PEERS_VENV)/bin/python benchmarks/peers.py
+
+# MuJoCo beside our forward simulation (benchmarks/mujoco_replay.py, docs/peers.md): the mujoco extra goes into
+# .venv itself, as it pins no Pinocchio of its own
+mujoco: $(STAMP) ext
+	$(BIN)/pip install --quiet -e '.[mujoco]'
+	$(BIN)/python benchmarks/mujoco_replay.py
 
 clean:
 	rm -rf $(VENV) $(PEERS_VENV) results $(EXT_LIB)
