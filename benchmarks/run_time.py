@@ -8,7 +8,7 @@ a user would, each a new process into a temporary results folder, and prints the
 - the whole process's wall time, from its start to its exit (imports, set-up and exit included);
 - each stage, from the time stamps of the run's own log (`run.log`): the baseline, the OCP's build, IPOPT's
   solve, the verification on the fine and the output grids, the forward simulations, the grip and servo
-  analysis with the trajectory files, and the figures;
+  analysis with the trajectory and command files, the 3-D replays, and the figures;
 - the start-up and exit: the whole wall time less the log's last time stamp (the log's clock starts once the
   command has been parsed).
 
@@ -43,6 +43,7 @@ STAGES = (
     ("verification", "verifying on a grid"),
     ("forward simulation", "forward simulation of the optimal torques"),
     ("grip, servo, files", "grip on the wall"),
+    ("3-D replays", "3-D replays"),
     ("figures", ("writing ", "no figures")),
 )
 END = "results in "

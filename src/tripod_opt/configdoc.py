@@ -19,8 +19,8 @@ from tripod_opt import config
 from tripod_opt.config import BOUNDS, CHOICES, RULES, Config, PhaseConfig
 
 # Name suffix → unit, longest first ("_rad_s" before "_s").
-UNITS = (("_rad_s", "rad/s"), ("_kgm2", "kg m²"), ("_Nm", "N m"), ("_rad", "rad"), ("_N", "N"), ("_m", "m"),
-         ("_s", "s"))
+UNITS = (("us_per_rad", "µs/rad"), ("_rad_s", "rad/s"), ("_kgm2", "kg m²"), ("_Nm", "N m"), ("_rad", "rad"),
+         ("_us", "µs"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
 
 PREFACE = """\
 # Configuration reference
@@ -50,8 +50,9 @@ duration_s = 1.5
 
 The full statement is in [model.md](model.md); what a config needs is this.
 
-- **Units.** SI throughout; a key's suffix names its unit (`_m` metres, `_s` seconds, `_rad` radians, `_N`
-  newtons, `_Nm` newton metres, `_rad_s` rad/s, `_kgm2` kg m²).
+- **Units.** SI throughout, but for servo pulses; a key's suffix names its unit (`_m` metres, `_s` seconds, `_rad`
+  radians, `_N` newtons, `_Nm` newton metres, `_rad_s` rad/s, `_kgm2` kg m², `_us` microseconds of servo pulse,
+  `us_per_rad` µs per radian).
 - **The wall frame.** The wall is the plane z = 0; x is horizontal, to the right; y is vertical, up; z points out
   of the wall towards the robot. Gravity is (0, −9.81, 0) m/s²: it lies *in* the wall plane, so the robot climbs
   against y. The trunk and legs move in the plane z = 0.05 m; every position in a config is a world (x, y) in

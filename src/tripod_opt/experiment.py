@@ -16,7 +16,8 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
   or it failed numerically, with the status, the iterations, the objective
   and the constraint violation reached, and no diagnosis: a cap is not a
   conflict of constraints.
-- 2 (`EXIT_BAD_INPUT`): bad input, one line naming the field, nothing written.
+- 2 (`EXIT_BAD_INPUT`): bad input, one line naming the field, nothing written; a servo calibration that
+  cannot command the baseline is bad input too (`prepare`: the baseline's motion follows from the config).
 - 4 (`EXIT_LIMIT_BROKEN`): an optimum whose motion breaks a configured limit
   (ZMP margin, reach, joint, velocity or torque limits, trunk box, grip) by
   more than 1e-6 in SI units on the fine or the output grid, the points
@@ -26,7 +27,9 @@ Exit statuses (`tripod-opt run`; README "Exit statuses"):
   the NLP and re-solved (`unscreen`), and a limit crossed between the points is
   re-solved away (`tighten_limits`, at most `ocp.limit_resolves` times: the ZMP
   margin and the box limits); for the reach and the grip a finer
-  `ocp.nodes_per_phase` or a larger point buffer is the user's choice.
+  `ocp.nodes_per_phase` or a larger point buffer is the user's choice. Also 4: an optimum whose joint angles
+  need servo pulses outside `servo.pulse_range_us` (known only after its solve): the run is written without
+  the optimum's command files, the joint and the time in summary.json (`commands`), report.md and on stderr.
 - 130 (`EXIT_INTERRUPTED`): Ctrl-C. IPOPT stops at once, nothing is written
   and the previous results folder is left as it was.
 """
@@ -447,7 +450,7 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             summary["gaits"][name]["commands"] = entry
             status = EXIT_LIMIT_BROKEN if not entry["written"] else status  # only an optimum's: see prepare
         if cfg.output.replay:
-            log(f"writing the 3-D replays ({', '.join(f'replay_{name}.html' for name in runs)})")
+            log(f"3-D replays: {', '.join(f'replay_{name}.html' for name in runs)}")
             write_replays(out, prep.robot, runs)
         servo = servo_spec(cfg.servo, prep.robot)
         sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
