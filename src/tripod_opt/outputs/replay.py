@@ -161,14 +161,16 @@ def _material(hex_colour: int, opacity: float = 1.0):
     return material
 
 
-def _frame_indices(t: np.ndarray) -> np.ndarray:
-    """Keyframe samples: every FRAME_STEP_S of motion, and the last sample and each phase's first."""
+def _frame_indices(t: np.ndarray, phase: np.ndarray) -> np.ndarray:
+    """Keyframe samples: every FRAME_STEP_S of motion, the last sample, and each phase's first, so that what a
+    phase shows (the stance discs, its support line) switches on time (three.js holds a boolean key)."""
     step = max(1, int(round(FRAME_STEP_S / max(float(np.median(np.diff(t))), 1e-9))))
-    return np.unique(np.concatenate([np.arange(0, t.size, step), [t.size - 1]]))
+    starts = np.flatnonzero(np.diff(phase) != 0) + 1
+    return np.unique(np.concatenate([np.arange(0, t.size, step), [t.size - 1], starts]))
 
 
-def _scene(vis, robot: Robot, gait: Gait, analysis: GaitAnalysis) -> dict[str, object]:
-    """The static objects (wall, footholds, swing paths, support lines) and the animated markers' nodes."""
+def _scene(vis, gait: Gait, analysis: GaitAnalysis) -> None:
+    """The static objects (wall, footholds, swing paths, support lines) and the animated markers' shapes."""
     import meshcat.geometry as mg
 
     traj, feet = analysis.traj, analysis.torques.foot_positions_m
@@ -182,7 +184,6 @@ def _scene(vis, robot: Robot, gait: Gait, analysis: GaitAnalysis) -> dict[str, o
         node = vis[f"{ROOT}/footholds/{k}"]
         node.set_object(mg.Cylinder(0.0005, 0.004), _material(0x9A9A9A))
         node.set_transform(_placement([*spot, ABOVE_WALL_M], axis=[0.0, 0.0, 1.0]))
-    nodes: dict[str, object] = {}
     for phase in gait.swing_phases:
         rows = np.flatnonzero(traj.phase == phase.index)
         leg = phase.swing_leg - 1
@@ -193,14 +194,12 @@ def _scene(vis, robot: Robot, gait: Gait, analysis: GaitAnalysis) -> dict[str, o
         support = vis[f"{ROOT}/support_lines/phase_{phase.index}"]
         support.set_object(mg.Cylinder(float(np.linalg.norm(b - a)), LINE_RADIUS_M), _material(0x555555))
         support.set_transform(_placement([*(a + b) / 2, ABOVE_WALL_M], axis=[*(b - a), 0.0]))
-        nodes[f"support_lines/phase_{phase.index}"] = support
     for leg in range(3):  # discs flat on the wall: the cylinder's axis along the wall's normal
         node = vis[f"{ROOT}/stance/foot_{leg + 1}"]
         node.set_object(mg.Cylinder(0.001, MARKER_RADIUS_M), _material(STANCE_HEX, 0.8))
         node.set_transform(_placement([*feet[0, leg], ABOVE_WALL_M], axis=[0.0, 0.0, 1.0]))
     for colour, name in ((ZMP_INSIDE_HEX, "inside"), (ZMP_OUTSIDE_HEX, "outside")):
         vis[f"{ROOT}/zmp/{name}"].set_object(mg.Sphere(MARKER_RADIUS_M), _material(colour))
-    return nodes
 
 
 def _animate(viz, gait: Gait, analysis: GaitAnalysis) -> _Clips:
@@ -208,7 +207,7 @@ def _animate(viz, gait: Gait, analysis: GaitAnalysis) -> _Clips:
     lines; the discs and the ZMP only move, so their orientation is set once, in `_scene`."""
     traj, zmp = analysis.traj, analysis.zmp
     clips, live = _Clips(), viz.viewer
-    for k in _frame_indices(traj.t):
+    for k in _frame_indices(traj.t, traj.phase):
         t = float(traj.t[k])
         frame = viz.viewer = clips.at(t)
         viz.display(traj.q[k])
@@ -238,7 +237,7 @@ def _path(node: _Frame) -> str:
 def _camera(vis, centre: np.ndarray) -> None:
     """Look at the wall from in front of it, a little from the right and from above (MeshCat's camera is
     a child of /Cameras/default: its origin is the orbit's centre, the position is in three.js's y-up axes)."""
-    vis["/Cameras/default"].set_transform(_placement([centre[0] - 0.04, 0.0, centre[1]]))
+    vis["/Cameras/default"].set_transform(_placement([centre[0] - 0.04, 0.0, centre[1]]))  # MeshCat's axes: y up is z
     vis["/Cameras/default/rotated/<object>"].set_property("position", [0.07, 0.06, 0.27])
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
@@ -283,7 +282,7 @@ def replay_html(robot: Robot, gait: Gait, analysis: GaitAnalysis, title: str) ->
     viz.initViewer(viewer=vis)
     viz.loadViewerModel(rootNodeName=f"{ROOT}/robot")
     viz.display(analysis.traj.q[0])
-    _scene(vis, robot, gait, analysis)
+    _scene(vis, gait, analysis)
     vis.set_animation(_animate(viz, gait, analysis), play=True, repetitions=REPEAT)
     _camera(vis, analysis.traj.q[:, :2].mean(axis=0))
     bundle = (Path(meshcat.viewer_assets_path()) / "dist" / "main.min.js").read_text()
