@@ -149,8 +149,8 @@ class OutputConfig:
     figures: bool = True
     """Write the PNG figures (false: numbers only, for quick iterations; about half a run's time without the GIF)."""
     replay: bool = True
-    """Write replay_<gait>.html, the cycle in 3-D in a browser, offline (outputs/replay.py; about 0.2 s a gait
-    and 0.3 s to load the viewer)."""
+    """Write replay_<gait>.html, the cycle in 3-D in a browser, offline (outputs/replay.py; the headline run's two
+    take 0.47 s of CPU, 0.24 s of it to load the viewer)."""
     simulate: bool = True
     """Forward-simulate the optimal torques (open loop, and restarted every 0.1 s)."""
     simulation_dt_s: float = 1e-3
