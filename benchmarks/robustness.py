@@ -3,6 +3,7 @@
     python benchmarks/robustness.py            # every case (make robustness)
     python benchmarks/robustness.py --fast     # the fast subset (tests/test_robustness.py runs it too)
     python benchmarks/robustness.py default energy_alone
+    python benchmarks/robustness.py --fast --ipopt '{"mu_init": 0.05}' --json   # IPOPT's path perturbed, rows as JSON
 
 Each case is the base TOML with some keys overridden, parsed and validated like a config file, and run through
 `experiment.prepare` and `experiment.run_optimal` (no simulation, animation or figures). The table gives the
@@ -18,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
+import json
 import sys
 import time
 import tomllib
@@ -105,12 +108,14 @@ CASES: tuple[Case, ...] = (
 QUIET = {"output": {"simulate": False, "animation": False}, "ocp": {"ipopt": {"print_level": 0}}}
 
 
-def case_table(case: Case) -> dict:
-    """The case's config as a TOML table: the base file, the case's overrides, quiet outputs (merged as a study
-    merges its base config; copied, so that parsing never touches the case's own tables)."""
+def case_table(case: Case, ipopt: Mapping | None = None) -> dict:
+    """The case's config as a TOML table: the base file, the case's overrides, quiet outputs and `ipopt` over
+    `[ocp.ipopt]` (merged as a study merges its base config; copied, so that parsing never touches the case's own
+    tables)."""
     from tripod_opt.study.spec import merge_tables
 
-    return copy.deepcopy(merge_tables(merge_tables(tomllib.loads(BASE_TOML.read_text()), dict(case.overrides)), QUIET))
+    table = merge_tables(merge_tables(tomllib.loads(BASE_TOML.read_text()), dict(case.overrides)), QUIET)
+    return copy.deepcopy(merge_tables(table, {"ocp": {"ipopt": dict(ipopt or {})}}))
 
 
 @dataclass(frozen=True)
@@ -153,14 +158,14 @@ def first_line(diagnosis: str) -> str:
     return lines[1] if len(lines) > 1 and lines[0].endswith(":") else (lines[0] if lines else "")
 
 
-def run_case(case: Case) -> Row:
+def run_case(case: Case, ipopt: Mapping | None = None) -> Row:
     from tripod_opt.analysis.metrics import analyse_gait, gait_summary
     from tripod_opt.config import ConfigError, parse_config
     from tripod_opt.experiment import Log, prepare, run_optimal
     from tripod_opt.motion.baseline import baseline_trajectory
 
     try:
-        cfg = parse_config(case_table(case), source=str(BASE_TOML))
+        cfg = parse_config(case_table(case, ipopt), source=str(BASE_TOML))
         prep = prepare(cfg)
     except ConfigError as error:
         verdict, code = outcome(None, error)
@@ -219,6 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("names", nargs="*", help="cases to run (default: all)")
     parser.add_argument("--fast", action="store_true", help="only the fast subset")
+    parser.add_argument("--ipopt", type=json.loads, default={}, help="IPOPT options (JSON) over every case's")
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON lines instead of the table")
     args = parser.parse_args(argv)
     known = {c.name: c for c in CASES}
     unknown = [n for n in args.names if n not in known]
@@ -227,11 +234,15 @@ def main(argv: list[str] | None = None) -> int:
     cases = [known[n] for n in args.names] if args.names else [c for c in CASES if c.fast == args.fast]
     done = []
     for case in cases:
-        row = run_case(case)
+        row = run_case(case, args.ipopt)
         done.append((case, row))
         print(f"{case.name}: {row.verdict}, {row.time_s or 0:.1f} s ({'PASS' if passed(case, row) else 'FAIL'})",
               file=sys.stderr, flush=True)
-    print(table(done))
+    if args.json:
+        for case, row in done:
+            print(json.dumps({**dataclasses.asdict(row), "margin_held": row.margin_held, "passed": passed(case, row)}))
+    else:
+        print(table(done))
     return 0 if all(passed(c, r) for c, r in done) else 1
 
 

@@ -247,21 +247,35 @@ def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path):
     assert sorted(p.name for p in previous.parent.iterdir()) == ["small"]  # no staging or old folder
 
 
-def test_an_iteration_cap_is_reported_as_such_not_diagnosed(tmp_path, capsys):
+def test_an_iteration_cap_is_reported_as_such_and_the_next_run_starts_from_its_feasible_point(tmp_path, capsys):
+    """max_iter = 5: the run says it was the iteration limit, with the objective and violation reached, and what
+    the elastic problem found (the rows can hold: no diagnosis); it keeps the feasible point as start_optimal.npz,
+    and a run with ocp.start = "file" on it solves the problem."""
     path = _write(tmp_path, SMALL_OPTIMUM.replace("print_level = 0", "print_level = 0\nmax_iter = 5"))
     results = tmp_path / "results"
     assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == experiment.EXIT_UNSOLVED
     err = capsys.readouterr().err
     assert "iteration limit (max_iter = 5) after 5 iterations" in err and "objective" in err
+    assert "the problem is feasible (the elastic problem needs no slack" in err
     assert "cannot all hold" not in err and "diagnosis" not in err
     summary = json.loads((results / "small" / "summary.json").read_text())
     optimal = summary["gaits"]["optimal"]
     assert "diagnosis" not in optimal and optimal["solver"]["outcome"] == "capped"
+    assert optimal["verdict"] == "feasible" and "retry" not in optimal["recovery"]  # a user's cap is not retried
     failure = optimal["failure"]
-    assert failure["status"] == "Maximum_Iterations_Exceeded" and failure["iterations"] == 5
+    assert failure["outcome"] == "capped" and failure["iterations"] == 5
     assert 0 < failure["objective"] and failure["row_violation"] > 0
     assert summary["exit_status"] == experiment.EXIT_UNSOLVED
     assert "has no optimum" in (results / "small" / "report.md").read_text()
+    start = results / "small" / "start_optimal.npz"
+    assert f'start = "file", start_file = "{start}"' in err
+    with np.load(start) as data:
+        assert data["q"].shape[1] == 9 and data["t"][-1] == pytest.approx(6.0)
+    again = _write(tmp_path, SMALL_OPTIMUM.replace('name = "small"', 'name = "again"').replace(
+        "nodes_per_phase = 3", f'nodes_per_phase = 3\nstart = "file"\nstart_file = "{start}"'))
+    assert cli.main(["run", str(again), "--results-dir", str(results), "--quiet"]) == experiment.EXIT_OK
+    solver = json.loads((results / "again" / "summary.json").read_text())["gaits"]["optimal"]["solver"]
+    assert solver["start"] == "file start_optimal.npz" and solver["outcome"] == "solved"
 
 
 def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_path, monkeypatch):

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -41,3 +44,30 @@ def test_fast_case(case):
         assert row.notes["families"] == [case.culprit], row.diagnosis
         assert row.diagnosis.startswith(case.culprit)
     assert robustness.passed(case, row)
+
+
+# IPOPT's path perturbed in every way the issue of a machine-dependent verdict named: another initial barrier, another
+# MUMPS scaling and ordering, and one and two BLAS/OpenMP threads (set before the process starts, hence a subprocess).
+# Two runs cover the four: the tool's promise (the verdict, the culprit, the margins) must not change.
+PERTURBED = {
+    "mu_init 0.05, 1 thread": ({"mu_init": 0.05}, "1"),
+    "MUMPS unscaled, AMD order, 2 threads": ({"mumps_permuting_scaling": 0, "mumps_scaling": 0, "mumps_pivot_order": 0},
+                                             "2"),
+}
+
+
+@pytest.mark.parametrize("name", PERTURBED)
+def test_the_fast_cases_keep_their_outcomes_when_ipopts_path_changes(name):
+    ipopt, threads = PERTURBED[name]
+    env = {**os.environ, "OMP_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads, "MKL_NUM_THREADS": threads}
+    env["PYTHONPATH"] = os.pathsep.join([str(_PATH.parents[1] / "src"), env.get("PYTHONPATH", "")])
+    done = subprocess.run([sys.executable, str(_PATH), "--fast", "--json", "--ipopt", json.dumps(ipopt)], env=env,
+                          capture_output=True, text=True, timeout=900)
+    rows = {row["name"]: row for row in map(json.loads, done.stdout.splitlines())}
+    assert set(rows) == {c.name for c in FAST}, done.stderr[-2000:]
+    for case in FAST:
+        row = rows[case.name]
+        assert row["passed"], f"{case.name} under {name}: {row['verdict']} ({row['diagnosis']})"
+        expected = ("solved", 0) if case.feasible else (("bad input", 2) if case.culprit.startswith("gait.")
+                                                        else ("infeasible", 1))
+        assert (row["verdict"], row["exit_code"]) == expected, f"{case.name} under {name}: {row['diagnosis']}"
