@@ -1,4 +1,4 @@
-"""Grip analysis of one gait: the per-sample LPs against the fast routes (analysis/grip.py).
+"""Grip analysis of one gait: the per-sample LPs against the fast routes (analysis/grip/).
 
 Run: `.venv/bin/python benchmarks/grip.py`.
 
@@ -15,7 +15,9 @@ import time
 import numpy as np
 
 from tripod_opt.analysis.dynamics import analyse_torques
-from tripod_opt.analysis.grip import analyse_grip, contact_rows, least_adhesion
+from tripod_opt.analysis.grip.contact import contact_rows
+from tripod_opt.analysis.grip.gait import analyse_grip
+from tripod_opt.analysis.grip.lp import GripSample, least_adhesion
 from tripod_opt.config import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
@@ -50,8 +52,6 @@ def main() -> None:
 
 
 def grip_sample(grip, traj, lam, k, legs):
-    from tripod_opt.analysis.grip import GripSample
-
     return GripSample(grip.wrench.feet_m[k, legs, :2], lam[k, legs], grip.wrench.force_N[k], grip.wrench.moment_Nm[k])
 
 

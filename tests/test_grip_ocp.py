@@ -1,6 +1,6 @@
 """The grip constraint family of the gait OCP (ocp/constraints.py `Grip`), on small grids.
 
-The family imposes the grip analysis's rows (analysis/grip.py: `contact_rows`, `wrench_balance_rows`)
+The family imposes the grip analysis's rows (analysis/grip/contact.py: `contact_rows`, `wrench_balance_rows`)
 with the OCP's contact forces as the shear and per-foot auxiliary variables (f_n, m_x, m_y). The
 tests check it against the analysis: the balance rows against Pinocchio's gravito-inertial wrench,
 the contact rows against the least-adhesion LP, the solved gait against the LP at its own
@@ -18,15 +18,10 @@ import pytest
 
 from problems import ROBOT, _indices, block_values, config, cubic_swing_x, point_forces, point_trajectory
 from tripod_opt import cli, experiment
-from tripod_opt.analysis.grip import (
-    F_N,
-    M_PAD,
-    POINT_FEET_STATEMENT,
-    GripSample,
-    contact_rows,
-    gravito_inertial_wrench,
-    least_adhesion,
-)
+from tripod_opt.analysis.grip.contact import F_N, M_PAD, contact_rows
+from tripod_opt.analysis.grip.lp import GripSample, least_adhesion
+from tripod_opt.analysis.grip.summary import POINT_FEET_STATEMENT
+from tripod_opt.analysis.grip.wrench import gravito_inertial_wrench
 from tripod_opt.checks.diagnose import diagnose
 from tripod_opt.checks.verify import verify_solution
 from tripod_opt.motion.gait import build_gait

@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from tripod_opt.analysis.grip import grip_entry
+from tripod_opt.analysis.grip.summary import grip_entry
 from tripod_opt.analysis.metrics import analyse_gait
 from tripod_opt.config import Config
 from tripod_opt.experiment import prepare
@@ -30,7 +30,7 @@ def _foot(pull, margin):
 
 
 def _grip(least, by_phase, pulls, point_least, fraction, swing_leg=3):
-    """A `grip` entry as `analysis.grip.grip_summary` writes it (null: infinite)."""
+    """A `grip` entry as `analysis.grip.summary.grip_summary` writes it (null: infinite)."""
     return {"pad": {"shape": "circle", "radius_m": 0.01, "description": "circular pad R = 10 mm"},
             "adhesion_N": 5.0, "friction_mu": 0.5, "polygon_facets": 16, "shear": "planned",
             "feasible": least is not None and least <= 5.0, "least_adhesion_N": least,

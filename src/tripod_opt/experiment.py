@@ -41,7 +41,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from tripod_opt.analysis.grip import grip_entry
+from tripod_opt.analysis.grip.summary import grip_entry
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.checks.diagnose import Diagnosis, diagnose

@@ -48,7 +48,8 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from tripod_opt.analysis.grip import OUT_OF_PLANE, contact_rows, least_adhesion_to_hold, wrench_balance_rows
+from tripod_opt.analysis.grip.contact import OUT_OF_PLANE, contact_rows, wrench_balance_rows
+from tripod_opt.analysis.grip.gait import least_adhesion_to_hold
 from tripod_opt.config import Config, GripConfig
 from tripod_opt.model.kinematics import fk_core, foot_rates_core, hip_to_foot_core, reach_bounds_m
 from tripod_opt.model.robot import BASE_DOF, GRAVITY_W, Robot, joint_rows
@@ -489,13 +490,13 @@ class Grip(ConstraintFamily):
       in N·m.
     - the out-of-plane balance, rows F_z, M_x, M_y of `wrench_balance_rows` plus the gravito-inertial
       wrench, which for this robot is (0, −h F_y, h F_x) with F_xy = −Σλ (every body at the height h,
-      z a principal axis: analysis/grip.py, checked against Pinocchio there; the dynamics rows give
+      z a principal axis: analysis/grip/wrench.py, checked against Pinocchio there; the dynamics rows give
       F_xy = −Σλ). Linear in the contact variables. An equilibrium, not a requirement: `hard` rows,
       never relaxed by the diagnosis.
 
     At the constraint points the adhesion asked is F_adh − `buffer_N`, so that the grip holds between
     them (`exact()` has no buffer). On numeric points (the fine-grid verification) there are no auxiliary
-    variables: one row per point, the least adhesion that holds it (`analysis.grip.least_adhesion_to_hold`:
+    variables: one row per point, the least adhesion that holds it (`analysis.grip.gait.least_adhesion_to_hold`:
     shear free, through the LP) ≤ F_adh, in N.
     """
 

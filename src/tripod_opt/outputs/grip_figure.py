@@ -25,7 +25,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
-from tripod_opt.analysis.grip import GripAnalysis
+from tripod_opt.analysis.grip.gait import GripAnalysis
 from tripod_opt.motion.gait import Gait
 from tripod_opt.outputs.drawing import (
     LEG_COLOURS,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tripod_opt.analysis.grip import grip_markdown
+from tripod_opt.analysis.grip.summary import grip_markdown
 
 
 def _fmt_list(values, scale=1e3) -> str:

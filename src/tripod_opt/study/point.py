@@ -23,7 +23,8 @@ import traceback
 from dataclasses import dataclass
 from typing import Any
 
-from tripod_opt.analysis.grip import grip_entry, least_adhesion_by_phase, least_adhesion_to_hold
+from tripod_opt.analysis.grip.gait import least_adhesion_to_hold
+from tripod_opt.analysis.grip.summary import grip_entry, least_adhesion_by_phase
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.config import Config, ConfigError

@@ -1,6 +1,6 @@
 """The study's tidy table: one row per point, flattened from the point's record, written as CSV.
 
-The grip columns come from each gait's `grip` entry (`analysis.grip.grip_summary`, as in summary.json) and
+The grip columns come from each gait's `grip` entry (`analysis.grip.summary.grip_summary`, as in summary.json) and
 `grip_free_shear`: the optimum's unprefixed, the baseline's prefixed `baseline_`. A least adhesion that is
 null in the record is infinite (no F_adh holds the gait), so it is `inf` in the table; a record without a
 grip entry (stored before points had one) leaves every grip column empty (NaN).
