@@ -8,8 +8,14 @@
 // Output layout, per point, row-major: t[i][j][k] = Pinocchio's tensor T(i, j, k),
 // i.e. the tensor's indices in the order Pinocchio names them; which index is which
 // variable is decided (and tested) on the Python side.
+//
+// How it is built: every entry point is one loop over points (`over_points`: the points split over
+// threads, each thread with its own Pinocchio Data, a failure reported through `error`), and its body
+// is made of the small per-point steps below (`second_order`, `store`, `frame_jacobians`, …), each
+// written once and shared by the entry points that need it.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <exception>
@@ -29,6 +35,8 @@
 #include "pinocchio/algorithm/rnea-second-order-derivatives.hpp"
 #include "pinocchio/serialization.hpp"
 
+#define RNEA2_API extern "C" __attribute__((visibility("default")))
+
 namespace
 {
   // One worker's scratch space: Pinocchio's Data is not shared between threads.
@@ -46,9 +54,7 @@ namespace
   struct Handle
   {
     pinocchio::Model model;
-    pinocchio::Data data;
     std::vector<pinocchio::FrameIndex> frames;
-    pinocchio::Data::Matrix6x frame_jacobian;
     // Workers kept between calls: building a Data costs more than a small call's work (the simulation asks
     // for a handful of states 4 times per step). A call that finds them busy builds its own.
     mutable std::mutex pool_mutex;
@@ -60,17 +66,7 @@ namespace
   using ConstVec = Eigen::Map<const Eigen::VectorXd>;
   using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
   using RowMajorX = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-
-  void frame_jacobians(const Handle & h, Worker & w, Eigen::Index p, double * out)
-  {
-    const Eigen::Index nv = h.model.nv, n_frames = static_cast<Eigen::Index>(h.frames.size());
-    for (Eigen::Index f = 0; f < n_frames; ++f)
-    {
-      w.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
-      pinocchio::getFrameJacobian(h.model, w.data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
-      Eigen::Map<RowMajor6x>(out + (p * n_frames + f) * 6 * nv, 6, nv) = w.frame_jacobian;
-    }
-  }
+  using Tensors = std::array<const pinocchio::Data::Tensor3x *, 4>; // ∂²τ/∂q∂q, ∂v∂v, ∂q∂v, ∂a∂q
 
   // Run body(worker, first, last) over [0, m) split into `threads` contiguous chunks (1: this thread only).
   template<typename Body>
@@ -119,6 +115,83 @@ namespace
     error[size - 1] = '\0';
   }
 
+  // The loop of every batched entry point: step(h, worker, p) for each point p of [0, m), the points split
+  // over `threads` threads. Returns 0, or 1 with the reason in `error`.
+  template<typename Step>
+  int over_points(void * handle, int m, int threads, char * error, int error_size, Step step)
+  {
+    try
+    {
+      const Handle & h = *static_cast<const Handle *>(handle);
+      parallel(h, m, threads, [&](Worker & w, int first, int last) {
+        for (Eigen::Index p = first; p < last; ++p)
+          step(h, w, p);
+      });
+      return 0;
+    }
+    catch (const std::exception & e)
+    {
+      set_error(error, error_size, e.what());
+      return 1;
+    }
+  }
+
+  // --- the per-point steps ---------------------------------------------------------------------------------
+
+  // Point p of the row-major (m, nq) / (m, nv) arrays q, v and a.
+  struct State
+  {
+    State(const pinocchio::Model & model, const double * q, const double * v, const double * a, Eigen::Index p)
+    : q(q + p * model.nq, model.nq)
+    , v(v + p * model.nv, model.nv)
+    , a(a + p * model.nv, model.nv)
+    {
+    }
+    ConstVec q, v, a;
+  };
+
+  // A square matrix into point p's (nv, nv) block of a row-major (m, nv, nv) output.
+  template<typename Matrix>
+  void store(const Matrix & matrix, double * out, Eigen::Index p)
+  {
+    const Eigen::Index n = matrix.rows();
+    Eigen::Map<RowMajorX>(out + p * n * n, n, n) = matrix;
+  }
+
+  // M's lower triangle from its upper one (Pinocchio fills the upper).
+  void symmetrise(Eigen::MatrixXd & mass)
+  {
+    mass.triangularView<Eigen::StrictlyLower>() = mass.transpose().triangularView<Eigen::StrictlyLower>();
+  }
+
+  // The frames' LOCAL_WORLD_ALIGNED Jacobians of point p into the (m, n_frames, 6, nv) output, from the
+  // joint placements and Jacobians (data.oMi, data.J) the point's pass left in the worker's Data.
+  void frame_jacobians(const Handle & h, Worker & w, Eigen::Index p, double * out)
+  {
+    const Eigen::Index nv = h.model.nv, n_frames = static_cast<Eigen::Index>(h.frames.size());
+    for (Eigen::Index f = 0; f < n_frames; ++f)
+    {
+      w.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
+      pinocchio::getFrameJacobian(h.model, w.data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+      Eigen::Map<RowMajor6x>(out + (p * n_frames + f) * 6 * nv, 6, nv) = w.frame_jacobian;
+    }
+  }
+
+  // ComputeRNEASecondOrderDerivatives at one state, into the worker's Data; its four tensors.
+  Tensors second_order(const Handle & h, Worker & w, const State & x)
+  {
+    pinocchio::Data & data = w.data;
+    // Pinocchio's precondition: the outputs must be zero on entry (it writes only the entries
+    // that the kinematic tree makes nonzero; pin 4.1 assigns those, but the contract is what we rely on)
+    data.d2tau_dqdq.setZero();
+    data.d2tau_dvdv.setZero();
+    data.d2tau_dqdv.setZero();
+    data.d2tau_dadq.setZero();
+    pinocchio::ComputeRNEASecondOrderDerivatives(
+      h.model, data, x.q, x.v, x.a, data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
+    return {&data.d2tau_dqdq, &data.d2tau_dvdv, &data.d2tau_dqdv, &data.d2tau_dadq};
+  }
+
   // T(i, j, k) → out[(i * n + j) * n + k]; Eigen's Tensor is column-major, so this is a transpose
   void copy_tensor(const pinocchio::Data::Tensor3x & tensor, double * out)
   {
@@ -128,10 +201,21 @@ namespace
         for (Eigen::Index k = 0; k < n; ++k)
           out[(i * n + j) * n + k] = tensor(i, j, k);
   }
-} // namespace
 
-namespace
-{
+  // out[j * n + k] = Σ_i w_i T(i, j, k): the tensor contracted with weights over its first index
+  void contract_tensor(const pinocchio::Data::Tensor3x & tensor, const double * w, double * out)
+  {
+    const Eigen::Index n = tensor.dimension(0);
+    for (Eigen::Index j = 0; j < n; ++j)
+      for (Eigen::Index k = 0; k < n; ++k)
+      {
+        double sum = 0.0;
+        for (Eigen::Index i = 0; i < n; ++i)
+          sum += w[i] * tensor(i, j, k);
+        out[j * n + k] = sum;
+      }
+  }
+
   // Σ_k w_k ∂²c_k/∂q_a∂q_b and Σ_k w_k ∂²c_k/∂q_a∂f_(i,c) of the contact term c(q, f) = Σ_i J_i(q)ᵀ f_i
   // (J_i the (x, y) rows of foot i's LOCAL_WORLD_ALIGNED Jacobian, f_i its world (x, y) force), from the
   // feet's 6×nv Jacobians (rows 0–2 linear, 3–5 angular) of one point (row-major in `jac`).
@@ -194,16 +278,13 @@ namespace
   }
 } // namespace
 
-extern "C" {
-
 // The Pinocchio version the library was compiled against: native.py refuses it under another one, since
 // the library links that version's libpinocchio and reads models serialised by the Python side's.
-__attribute__((visibility("default"))) const char * rnea2_pinocchio_version() { return PINOCCHIO_VERSION; }
+RNEA2_API const char * rnea2_pinocchio_version() { return PINOCCHIO_VERSION; }
 
 // A model handle from pin.Model.saveToString() text, or nullptr with the reason in `error`.
-// `frame_ids` (n_frames of them) are the frames whose LOCAL_WORLD_ALIGNED Jacobians `rnea2_evaluate` returns.
-__attribute__((visibility("default"))) void * rnea2_create(
-  const char * model_text, const int * frame_ids, int n_frames, char * error, int error_size)
+// `frame_ids` (n_frames of them) are the frames whose LOCAL_WORLD_ALIGNED Jacobians the entry points return.
+RNEA2_API void * rnea2_create(const char * model_text, const int * frame_ids, int n_frames, char * error, int error_size)
 {
   try
   {
@@ -219,8 +300,6 @@ __attribute__((visibility("default"))) void * rnea2_create(
       }
       handle->frames.push_back(static_cast<pinocchio::FrameIndex>(frame_ids[f]));
     }
-    handle->data = pinocchio::Data(handle->model);
-    handle->frame_jacobian = pinocchio::Data::Matrix6x::Zero(6, handle->model.nv);
     return handle;
   }
   catch (const std::exception & e)
@@ -230,13 +309,13 @@ __attribute__((visibility("default"))) void * rnea2_create(
   }
 }
 
-__attribute__((visibility("default"))) void rnea2_destroy(void * handle)
+RNEA2_API void rnea2_destroy(void * handle)
 {
   delete static_cast<Handle *>(handle);
 }
 
 // nq, nv, njoints, nframes of the loaded model, to check it against the Python one.
-__attribute__((visibility("default"))) void rnea2_dims(const void * handle, int * dims)
+RNEA2_API void rnea2_dims(const void * handle, int * dims)
 {
   const pinocchio::Model & model = static_cast<const Handle *>(handle)->model;
   dims[0] = model.nq;
@@ -245,210 +324,80 @@ __attribute__((visibility("default"))) void rnea2_dims(const void * handle, int 
   dims[3] = static_cast<int>(model.nframes);
 }
 
-// For each of m points (rows of the row-major (m, nq) / (m, nv) arrays q, v, a):
-// the four tensors of ComputeRNEASecondOrderDerivatives, each (m, nv, nv, nv) in the layout above,
-// and the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv), row-major.
-// Returns 0, or 1 with the reason in `error`.
-__attribute__((visibility("default"))) int rnea2_evaluate(
-  void * handle_ptr,
-  int m,
-  const double * q,
-  const double * v,
-  const double * a,
-  double * d2tau_dqdq,
-  double * d2tau_dvdv,
-  double * d2tau_dqdv,
-  double * d2tau_dadq,
-  double * frame_jacobians,
-  char * error,
-  int error_size)
+// Every batched entry point below: m points (rows of the row-major (m, nq) / (m, nv) arrays q, v, a),
+// outputs row-major per point, the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv) where it
+// returns them; the points split over `threads` threads (rnea2_evaluate: this thread only). Each returns 0,
+// or 1 with the reason in `error`.
+
+// The four tensors of ComputeRNEASecondOrderDerivatives, each (m, nv, nv, nv) in the layout above
+// (∂²τ/∂q∂q, ∂v∂v, ∂q∂v, ∂a∂q), and the frames' Jacobians.
+RNEA2_API int rnea2_evaluate(void * handle, int m, const double * q, const double * v, const double * a,
+                             double * d2tau_dqdq, double * d2tau_dvdv, double * d2tau_dqdv, double * d2tau_dadq,
+                             double * frame_jacobian_out, char * error, int error_size)
 {
-  try
-  {
-    Handle & h = *static_cast<Handle *>(handle_ptr);
-    const pinocchio::Model & model = h.model;
-    pinocchio::Data & data = h.data;
-    const Eigen::Index nq = model.nq, nv = model.nv, n3 = nv * nv * nv;
-    const Eigen::Index n_frames = static_cast<Eigen::Index>(h.frames.size());
-    using ConstVec = Eigen::Map<const Eigen::VectorXd>;
-    using RowMajor6x = Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::RowMajor>;
-    for (Eigen::Index p = 0; p < m; ++p)
-    {
-      // Pinocchio's precondition: the outputs must be zero on entry (it writes only the entries
-      // that the kinematic tree makes nonzero; pin 4.1 assigns those, but the contract is what we rely on)
-      data.d2tau_dqdq.setZero();
-      data.d2tau_dvdv.setZero();
-      data.d2tau_dqdv.setZero();
-      data.d2tau_dadq.setZero();
-      pinocchio::ComputeRNEASecondOrderDerivatives(
-        model, data, ConstVec(q + p * nq, nq), ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv),
-        data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
-      copy_tensor(data.d2tau_dqdq, d2tau_dqdq + p * n3);
-      copy_tensor(data.d2tau_dvdv, d2tau_dvdv + p * n3);
-      copy_tensor(data.d2tau_dqdv, d2tau_dqdv + p * n3);
-      copy_tensor(data.d2tau_dadq, d2tau_dadq + p * n3);
-      // the forward pass above filled data.oMi and data.J (world-frame joint Jacobians), all getFrameJacobian reads
-      for (Eigen::Index f = 0; f < n_frames; ++f)
-      {
-        h.frame_jacobian.setZero(); // getFrameJacobian writes only the columns of supporting joints
-        pinocchio::getFrameJacobian(
-          model, data, h.frames[f], pinocchio::LOCAL_WORLD_ALIGNED, h.frame_jacobian);
-        Eigen::Map<RowMajor6x>(frame_jacobians + (p * n_frames + f) * 6 * nv, 6, nv) = h.frame_jacobian;
-      }
-    }
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+  const std::array<double *, 4> outs = {d2tau_dqdq, d2tau_dvdv, d2tau_dqdv, d2tau_dadq};
+  return over_points(handle, m, 1, error, error_size, [&](const Handle & h, Worker & w, Eigen::Index p) {
+    const Tensors tensors = second_order(h, w, State(h.model, q, v, a, p));
+    const Eigen::Index n3 = h.model.nv * h.model.nv * h.model.nv;
+    for (std::size_t t = 0; t < outs.size(); ++t)
+      copy_tensor(*tensors[t], outs[t] + p * n3);
+    // the forward pass above filled data.oMi and data.J (world-frame joint Jacobians), all getFrameJacobian reads
+    frame_jacobians(h, w, p, frame_jacobian_out);
+  });
 }
 
-// For each of m points: τ = rnea(q, v, a) (m, nv); ∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a (m, nv, nv), row-major [p][i][j] =
-// ∂τ_i/∂x_j, M symmetric (both triangles); and the frames' LOCAL_WORLD_ALIGNED Jacobians (m, n_frames, 6, nv).
-// The points are split over `threads` threads. Returns 0, or 1 with the reason in `error`.
-__attribute__((visibility("default"))) int rnea2_first_order(
-  void * handle_ptr,
-  int m,
-  const double * q,
-  const double * v,
-  const double * a,
-  double * tau,
-  double * dtau_dq,
-  double * dtau_dv,
-  double * mass,
-  double * frame_jacobian_out,
-  int threads,
-  char * error,
-  int error_size)
+// τ = rnea(q, v, a) (m, nv); ∂τ/∂q, ∂τ/∂v, M = ∂τ/∂a (m, nv, nv), [p][i][j] = ∂τ_i/∂x_j, M symmetric (both
+// triangles); and the frames' Jacobians.
+RNEA2_API int rnea2_first_order(void * handle, int m, const double * q, const double * v, const double * a,
+                                double * tau, double * dtau_dq, double * dtau_dv, double * mass,
+                                double * frame_jacobian_out, int threads, char * error, int error_size)
 {
-  try
-  {
-    const Handle & h = *static_cast<const Handle *>(handle_ptr);
-    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
-    parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      for (Eigen::Index p = first; p < last; ++p)
-      {
-        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv), ap(a + p * nv, nv);
-        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) = pinocchio::rnea(h.model, w.data, qp, vp, ap);
-        w.data.dtau_dq.setZero();
-        w.data.dtau_dv.setZero();
-        w.data.M.setZero();
-        pinocchio::computeRNEADerivatives(h.model, w.data, qp, vp, ap);
-        w.data.M.triangularView<Eigen::StrictlyLower>() = w.data.M.transpose().triangularView<Eigen::StrictlyLower>();
-        Eigen::Map<RowMajorX>(dtau_dq + p * nv * nv, nv, nv) = w.data.dtau_dq;
-        Eigen::Map<RowMajorX>(dtau_dv + p * nv * nv, nv, nv) = w.data.dtau_dv;
-        Eigen::Map<RowMajorX>(mass + p * nv * nv, nv, nv) = w.data.M;
-        // computeRNEADerivatives leaves data.oMi and data.J at q: all getFrameJacobian reads
-        frame_jacobians(h, w, p, frame_jacobian_out);
-      }
-    });
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+  return over_points(handle, m, threads, error, error_size, [&](const Handle & h, Worker & w, Eigen::Index p) {
+    const State x(h.model, q, v, a, p);
+    Eigen::Map<Eigen::VectorXd>(tau + p * h.model.nv, h.model.nv) = pinocchio::rnea(h.model, w.data, x.q, x.v, x.a);
+    w.data.dtau_dq.setZero();
+    w.data.dtau_dv.setZero();
+    w.data.M.setZero();
+    pinocchio::computeRNEADerivatives(h.model, w.data, x.q, x.v, x.a);
+    symmetrise(w.data.M);
+    store(w.data.dtau_dq, dtau_dq, p);
+    store(w.data.dtau_dv, dtau_dv, p);
+    store(w.data.M, mass, p);
+    // computeRNEADerivatives leaves data.oMi and data.J at q: all getFrameJacobian reads
+    frame_jacobians(h, w, p, frame_jacobian_out);
+  });
 }
 
-// For each of m points, the feet's Jacobians `frame_jacobian` (m, n_frames, 6, nv) as rnea2_weighted returns
-// them, forces f (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term c = Σ_i J_iᵀ f_i
-// (see weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames), row-major.
-// Returns 0, or 1 with the reason in `error`.
-__attribute__((visibility("default"))) int rnea2_weighted_contact(
-  void * handle_ptr,
-  int m,
-  const double * frame_jacobian,
-  const double * f,
-  const double * weights,
-  double * c_qq,
-  double * c_qf,
-  int threads,
-  char * error,
-  int error_size)
+// For the feet's Jacobians `frame_jacobian` (m, n_frames, 6, nv) as rnea2_weighted returns them, forces f
+// (m, 2·n_frames) and weights w (m, nv): Σ_k w_k ∂²c_k of the contact term c = Σ_i J_iᵀ f_i (see
+// weighted_contact): the (q, q) block (m, nv, nv) and the (q, f) block (m, nv, 2·n_frames).
+RNEA2_API int rnea2_weighted_contact(void * handle, int m, const double * frame_jacobian, const double * f,
+                                     const double * weights, double * c_qq, double * c_qf, int threads, char * error,
+                                     int error_size)
 {
-  try
-  {
-    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+  return over_points(handle, m, threads, error, error_size, [&](const Handle & h, Worker &, Eigen::Index p) {
     const Eigen::Index nv = h.model.nv;
     const int n_feet = static_cast<int>(h.frames.size());
-    parallel(h, m, threads, [&](Worker &, int first, int last) {
-      for (Eigen::Index p = first; p < last; ++p)
-        weighted_contact(frame_jacobian + p * n_feet * 6 * nv, f + p * 2 * n_feet, weights + p * nv, nv, n_feet,
-                         c_qq + p * nv * nv, c_qf + p * nv * 2 * n_feet);
-    });
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+    weighted_contact(frame_jacobian + p * n_feet * 6 * nv, f + p * 2 * n_feet, weights + p * nv, nv, n_feet,
+                     c_qq + p * nv * nv, c_qf + p * nv * 2 * n_feet);
+  });
 }
 
-// For each of m points and weights w (m, nv): the weighted second derivatives of RNEA,
-// W_qq[j][k] = Σ_i w_i ∂²τ_i/∂q_j∂q_k, W_vv (v, v), W_qv[j][k] (q_j, v_k), W_aq[j][k] (a_j, q_k), each
-// (m, nv, nv) row-major — the contraction Σ_i w_i T(i, j, k) of the tensors of rnea2_evaluate — and the
-// frames' Jacobians as there. The points are split over `threads` threads. Returns 0, or 1 with the reason.
-__attribute__((visibility("default"))) int rnea2_weighted(
-  void * handle_ptr,
-  int m,
-  const double * q,
-  const double * v,
-  const double * a,
-  const double * weights,
-  double * w_qq,
-  double * w_vv,
-  double * w_qv,
-  double * w_aq,
-  double * frame_jacobian_out,
-  int threads,
-  char * error,
-  int error_size)
+// With weights w (m, nv): the weighted second derivatives of RNEA, W_qq[j][k] = Σ_i w_i ∂²τ_i/∂q_j∂q_k,
+// W_vv (v, v), W_qv[j][k] (q_j, v_k), W_aq[j][k] (a_j, q_k), each (m, nv, nv) — the contraction
+// Σ_i w_i T(i, j, k) of the tensors of rnea2_evaluate — and the frames' Jacobians.
+RNEA2_API int rnea2_weighted(void * handle, int m, const double * q, const double * v, const double * a,
+                             const double * weights, double * w_qq, double * w_vv, double * w_qv, double * w_aq,
+                             double * frame_jacobian_out, int threads, char * error, int error_size)
 {
-  try
-  {
-    const Handle & h = *static_cast<const Handle *>(handle_ptr);
-    const Eigen::Index nq = h.model.nq, nv = h.model.nv, n2 = nv * nv;
-    parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      pinocchio::Data & data = w.data;
-      for (Eigen::Index p = first; p < last; ++p)
-      {
-        data.d2tau_dqdq.setZero(); // Pinocchio's precondition (see rnea2_evaluate)
-        data.d2tau_dvdv.setZero();
-        data.d2tau_dqdv.setZero();
-        data.d2tau_dadq.setZero();
-        pinocchio::ComputeRNEASecondOrderDerivatives(
-          h.model, data, ConstVec(q + p * nq, nq), ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv),
-          data.d2tau_dqdq, data.d2tau_dvdv, data.d2tau_dqdv, data.d2tau_dadq);
-        const double * wp = weights + p * nv;
-        double * outs[4] = {w_qq + p * n2, w_vv + p * n2, w_qv + p * n2, w_aq + p * n2};
-        const pinocchio::Data::Tensor3x * tensors[4] = {
-          &data.d2tau_dqdq, &data.d2tau_dvdv, &data.d2tau_dqdv, &data.d2tau_dadq};
-        for (int t = 0; t < 4; ++t)
-        {
-          const auto & tensor = *tensors[t];
-          for (Eigen::Index j = 0; j < nv; ++j)
-            for (Eigen::Index k = 0; k < nv; ++k)
-            {
-              double sum = 0.0;
-              for (Eigen::Index i = 0; i < nv; ++i)
-                sum += wp[i] * tensor(i, j, k);
-              outs[t][j * nv + k] = sum;
-            }
-        }
-        frame_jacobians(h, w, p, frame_jacobian_out);
-      }
-    });
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+  const std::array<double *, 4> outs = {w_qq, w_vv, w_qv, w_aq};
+  return over_points(handle, m, threads, error, error_size, [&](const Handle & h, Worker & w, Eigen::Index p) {
+    const Tensors tensors = second_order(h, w, State(h.model, q, v, a, p));
+    const Eigen::Index nv = h.model.nv;
+    for (std::size_t t = 0; t < outs.size(); ++t)
+      contract_tensor(*tensors[t], weights + p * nv, outs[t] + p * nv * nv);
+    frame_jacobians(h, w, p, frame_jacobian_out);
+  });
 }
 
 // Constrained forward dynamics of m states with some feet pinned on the wall plane, for the forward
@@ -458,120 +407,69 @@ __attribute__((visibility("default"))) int rnea2_weighted(
 //   [[M, J_cᵀ], [J_c, 0]] [a; −λ] = [u − h; −γ − 2ζω ċ − ω² c]
 // for the acceleration a (m, nv) and the forces λ (m, n_frames, 2) of the wall on the feet (zero for a
 // foot not in stance). `u` (m, nv) is the generalised force (joint torques, zero on the base); `stance`
-// (m, n_frames) holds 1 for a pinned foot, `targets` (m, n_frames, 2) where it is pinned. A singular
-// system (a state off the model's domain) gives NaN for that state. Returns 0, or 1 with the reason.
-__attribute__((visibility("default"))) int rnea2_contact_forward(
-  void * handle_ptr,
-  int m,
-  const double * q,
-  const double * v,
-  const double * u,
-  const double * stance,
-  const double * targets,
-  const double * gains,  // (2,): ω [rad/s], ζ
-  double * acc,
-  double * forces,
-  int threads,
-  char * error,
-  int error_size)
+// (m, n_frames) holds 1 for a pinned foot, `targets` (m, n_frames, 2) where it is pinned; `gains` (2,) are
+// ω [rad/s] and ζ. A singular system (a state off the model's domain) gives NaN for that state.
+RNEA2_API int rnea2_contact_forward(void * handle, int m, const double * q, const double * v, const double * u,
+                                    const double * stance, const double * targets, const double * gains, double * acc,
+                                    double * forces, int threads, char * error, int error_size)
 {
-  try
-  {
-    const Handle & h = *static_cast<const Handle *>(handle_ptr);
+  const double omega = gains[0], zeta = gains[1];
+  return over_points(handle, m, threads, error, error_size, [&](const Handle & h, Worker & w, Eigen::Index p) {
     const Eigen::Index nq = h.model.nq, nv = h.model.nv;
     const int n_frames = static_cast<int>(h.frames.size());
-    const double omega = gains[0], zeta = gains[1];
-    parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      pinocchio::Data & data = w.data;
-      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
-      for (Eigen::Index p = first; p < last; ++p)
-      {
-        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
-        std::vector<int> pinned;
-        for (int i = 0; i < n_frames; ++i)
-          if (stance[p * n_frames + i] != 0.0)
-            pinned.push_back(i);
-        const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
-        Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
-        Eigen::VectorXd rhs(nv + n);
-        pinocchio::crba(h.model, data, qp);
-        data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
-        kkt.topLeftCorner(nv, nv) = data.M;
-        rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
-        pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
-        pinocchio::computeJointJacobians(h.model, data, qp);
-        pinocchio::updateFramePlacements(h.model, data);
-        for (std::size_t k = 0; k < pinned.size(); ++k)
-        {
-          const int i = pinned[k];
-          const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
-          w.frame_jacobian.setZero();
-          pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
-          const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
-          kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
-          kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
-          const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
-            h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
-          const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
-                                    - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
-          const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
-          rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
-        }
-        // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
-        Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
-        Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
-                                                     : Eigen::VectorXd::Constant(nv + n, std::nan(""));
-        Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
-        std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
-        for (std::size_t k = 0; k < pinned.size(); ++k)
-          for (int c = 0; c < 2; ++c)
-            forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
-      }
-    });
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+    pinocchio::Data & data = w.data;
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
+    const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
+    std::vector<int> pinned;
+    for (int i = 0; i < n_frames; ++i)
+      if (stance[p * n_frames + i] != 0.0)
+        pinned.push_back(i);
+    const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
+    Eigen::VectorXd rhs(nv + n);
+    pinocchio::crba(h.model, data, qp);
+    symmetrise(data.M);
+    kkt.topLeftCorner(nv, nv) = data.M;
+    rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
+    pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
+    pinocchio::computeJointJacobians(h.model, data, qp);
+    pinocchio::updateFramePlacements(h.model, data);
+    for (std::size_t k = 0; k < pinned.size(); ++k)
+    {
+      const int i = pinned[k];
+      const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
+      w.frame_jacobian.setZero();
+      pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+      const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
+      kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
+      kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
+      const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
+        h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
+      const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
+                                - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
+      const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
+      rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
+    }
+    // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
+    Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
+                                                 : Eigen::VectorXd::Constant(nv + n, std::nan(""));
+    Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
+    std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
+    for (std::size_t k = 0; k < pinned.size(); ++k)
+      for (int c = 0; c < 2; ++c)
+        forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
+  });
 }
 
-// For each of m points: τ = rnea(q, v, a) (m, nv) and the frames' LOCAL_WORLD_ALIGNED Jacobians
-// (m, n_frames, 6, nv), row-major; the points split over `threads` threads. Returns 0, or 1 with the reason.
-__attribute__((visibility("default"))) int rnea2_inverse(
-  void * handle_ptr,
-  int m,
-  const double * q,
-  const double * v,
-  const double * a,
-  double * tau,
-  double * frame_jacobian_out,
-  int threads,
-  char * error,
-  int error_size)
+// τ = rnea(q, v, a) (m, nv) and the frames' Jacobians.
+RNEA2_API int rnea2_inverse(void * handle, int m, const double * q, const double * v, const double * a, double * tau,
+                            double * frame_jacobian_out, int threads, char * error, int error_size)
 {
-  try
-  {
-    const Handle & h = *static_cast<const Handle *>(handle_ptr);
-    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
-    parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      for (Eigen::Index p = first; p < last; ++p)
-      {
-        const ConstVec qp(q + p * nq, nq);
-        Eigen::Map<Eigen::VectorXd>(tau + p * nv, nv) =
-          pinocchio::rnea(h.model, w.data, qp, ConstVec(v + p * nv, nv), ConstVec(a + p * nv, nv));
-        pinocchio::computeJointJacobians(h.model, w.data, qp);
-        frame_jacobians(h, w, p, frame_jacobian_out);
-      }
-    });
-    return 0;
-  }
-  catch (const std::exception & e)
-  {
-    set_error(error, error_size, e.what());
-    return 1;
-  }
+  return over_points(handle, m, threads, error, error_size, [&](const Handle & h, Worker & w, Eigen::Index p) {
+    const State x(h.model, q, v, a, p);
+    Eigen::Map<Eigen::VectorXd>(tau + p * h.model.nv, h.model.nv) = pinocchio::rnea(h.model, w.data, x.q, x.v, x.a);
+    pinocchio::computeJointJacobians(h.model, w.data, x.q);
+    frame_jacobians(h, w, p, frame_jacobian_out);
+  });
 }
-
-} // extern "C"
