@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
+import harness
 from tripod_opt.model.robot import load_robot
 from tripod_opt.ocp.bridge import PinocchioBridge
 from tripod_opt.testing import base_balance_nlp
@@ -28,20 +29,9 @@ SIZES = (1, 30, 180)
 WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def best_time_s(fun: Callable[[], object], min_total_s: float = 0.3, repeats: int = 5) -> float:
-    """Best over `repeats` of the mean time of one call, each repeat lasting ≥ min_total_s / repeats."""
-    fun()
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < min_total_s / repeats:
-        fun()
-        count += 1
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(count):
-            fun()
-        best = min(best, (time.perf_counter() - start) / count)
-    return best
+def best_time_s(fun: Callable[[], object], repeats: int = 5, min_repeat_s: float = 0.06) -> float:
+    """`harness.best_time_s` with shorter repeats (0.3 s in all for the default five): many rows to time."""
+    return harness.best_time_s(fun, repeats, min_repeat_s)
 
 
 def random_state(n_points: int, seed: int = 0) -> list[ca.DM]:
@@ -184,7 +174,7 @@ def main() -> None:
             t_jac = best_time_s(lambda jac=jac, states=states: jac.call(next(states))) * 1e6 / m
             points = bridge.stats.jacobian.points  # (calls of `jac`) × M, for both variants
             in_callback = f"{bridge.stats.total_seconds / points * 1e6:7.2f}" if points else f"{'–':>7}"
-            t_hess = best_time_s(lambda hess=hess, states=states: hess.call(next(states)), 0.2, 2) * 1e6 / m
+            t_hess = best_time_s(lambda hess=hess, states=states: hess.call(next(states)), 2, 0.1) * 1e6 / m
             print(
                 f"{label:<34}{m:>5}{t_value:>8.2f}{t_value / raw_value:>6.1f}{t_value / wrapped_value:>6.1f}"
                 f"{t_jac:>9.2f}{t_jac / raw_jac:>6.1f}{t_jac / wrapped_jac:>6.1f}{in_callback}{t_hess:>9.1f}"

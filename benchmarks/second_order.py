@@ -11,32 +11,14 @@ into the C++ call and the NumPy contact term, and how far the two routes differ.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 
+from harness import best_time_s
 from tripod_opt.model.native import SecondOrderInverseDynamics, contact_second_derivatives
 from tripod_opt.model.point_dynamics import InverseDynamics, split_planar_base
 from tripod_opt.model.robot import load_robot
 
 N_POINTS = 246
-
-
-def best_time_s(fun: Callable[[], object], repeats: int = 5, min_repeat_s: float = 0.2) -> float:
-    """Best over `repeats` of the mean time of one call, each repeat lasting ≥ min_repeat_s."""
-    fun()
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < min_repeat_s:
-        fun()
-        count += 1
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(count):
-            fun()
-        best = min(best, (time.perf_counter() - start) / count)
-    return best
 
 
 def main() -> None:

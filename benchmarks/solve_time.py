@@ -29,13 +29,10 @@ and the load average at the start and the end, since a loaded machine stretches 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import importlib.util
 import math
 import os
 import statistics
-import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,6 +40,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from harness import quiet_stdout
 from tripod_opt.config import Config, ConfigError, load_config, replace_section, validate
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
@@ -58,21 +56,6 @@ COLD_REPEATS = 5
 WARM_MARGIN_M = 0.006
 # the issue's targets (2 cores): what the rows are compared with
 COLD_TARGET_S, BUILD_TARGET_S, WARM_TARGET_S, AGREE_REL = 1.0, 1.0, 0.2, 1e-3
-
-
-@contextlib.contextmanager
-def quiet_stdout():
-    """Silence file descriptor 1 (IPOPT's banner and CasADi's tables), keep Python's own prints."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 1)
-        try:
-            yield
-        finally:
-            sys.stdout.flush()
-            os.dup2(saved, 1)
-            os.close(saved)
 
 
 def with_options(cfg: Config, n: int | None = None, route: str | None = None,
