@@ -45,7 +45,8 @@ from tripod_opt.config import Config, ConfigError, load_config, replace_section,
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.coarse import CoarseSolve
-from tripod_opt.ocp.problem import GaitOcp, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import OcpResult
 from tripod_opt.ocp.stagewise import stagewise_solver
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,7 +10,8 @@ import pytest
 from problems import ROBOT, config, transfer_schedule
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.coarse import coarse_config, solve_coarse
-from tripod_opt.ocp.problem import NEAR_OPTIMUM_IPOPT, WARM_START_IPOPT, GaitOcp
+from tripod_opt.ocp.ipopt import NEAR_OPTIMUM_IPOPT, WARM_START_IPOPT
+from tripod_opt.ocp.problem import GaitOcp
 from tripod_opt.ocp.stagewise import NEAR_OPTIMUM_FATROP, fatrop_options
 
 

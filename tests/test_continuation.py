@@ -12,7 +12,7 @@ from tripod_opt.checks import recovery
 from tripod_opt.config import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp import continuation
-from tripod_opt.ocp.problem import OcpResult
+from tripod_opt.ocp.result import OcpResult
 
 
 def _config(**weights):

@@ -9,7 +9,7 @@ from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.multistart import BestOfStarts, StartRecord, perturbed_baseline, physical_objective
-from tripod_opt.ocp.problem import OcpResult
+from tripod_opt.ocp.result import OcpResult
 
 ROBOT = load_robot()
 GAIT = build_gait(GaitConfig(phases=tuple(PhaseConfig(leg, d) for leg, d in

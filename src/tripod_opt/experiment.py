@@ -66,7 +66,8 @@ from tripod_opt.motion.trajectory import retimed, sample_times
 from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
-from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.replay import write_replays
 from tripod_opt.outputs.report import report_markdown
@@ -414,13 +415,13 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     broken = bool(verification.broken)
     motion = functools.partial(ocp.trajectory, result.x)
     if not cfg.output.simulate:
-        return OptimalRun(entry, analysis, None, None, result, broken, motion)
+        return OptimalRun(entry, analysis, None, None, result, broken, motion=motion)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     open_loop, restarted = simulate_gaits(prep.robot, prep.gait, motion, dt_s=dt, restarts=(None, 0.1))
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken, motion)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken, motion=motion)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:

@@ -31,8 +31,10 @@ import numpy as np
 
 from tripod_opt.analysis.stability import zmp_on_support_line
 from tripod_opt.config import Config
+from tripod_opt.ocp.builder import Rows, Variables
 from tripod_opt.ocp.constraints import ConstraintBlock, Zmp
-from tripod_opt.ocp.problem import SUCCESS, GaitOcp, OcpResult, Rows, Variables
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import SUCCESS, OcpResult
 
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
 # ρ per unit of scaled slack, against the objective normalised to ≈ 1 and weighted by OBJECTIVE_WEIGHT. Exact

@@ -27,7 +27,8 @@ from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.ocp import continuation
 from tripod_opt.ocp.continuation import Continued
-from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
 FEASIBLE_START = "feasible point of the elastic problem"

@@ -4,7 +4,7 @@ IPOPT's iteration count from the baseline grows with the grid (29 iterations at 
 N = 80 on `optimal_gait`), while the optimum barely moves with N (∫Στ² within 0.01 % from N = 40 on). The
 coarse optimum, resampled exactly as its transcription defines the motion (`GaitOcp.trajectory`,
 `warmstart.from_motion`), is then a start close to the fine one; the fine solve begins with a small barrier
-parameter (`problem.NEAR_OPTIMUM_IPOPT`; fatrop: `stagewise.NEAR_OPTIMUM_FATROP`) so that the solver does not
+parameter (`ipopt.NEAR_OPTIMUM_IPOPT`; fatrop: `stagewise.NEAR_OPTIMUM_FATROP`) so that the solver does not
 push it back into the middle of its bounds.
 N = 80 then takes 22 iterations: 7.6–7.8 s with the coarse solve, against 13.9–14.9 s from the baseline
 (docs/optimisation.md "Coarse-to-fine start").
@@ -23,7 +23,8 @@ from tripod_opt.config import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.ocp.cache import problem_for
-from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
 

@@ -26,7 +26,8 @@ from tripod_opt.config import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.ocp.cache import problem_for
-from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import Iteration, OcpResult
 
 START_NAME = "tau_sq optimum (continuation)"
 # how a solve may end that another start should not change: a cap the user set, a stop the user asked for

@@ -32,7 +32,8 @@ from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory
 from tripod_opt.ocp.coarse import solve_coarse, start_name
-from tripod_opt.ocp.problem import GaitOcp, OcpResult
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.result import OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
 COARSE_MIN_NODES = 3

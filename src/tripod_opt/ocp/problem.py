@@ -26,12 +26,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import signal
-import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Protocol
 
 import casadi as ca
 import numpy as np
@@ -42,6 +38,7 @@ from tripod_opt.motion.assembly import assemble_phase, stack_rows
 from tripod_opt.motion.gait import Gait, Phase
 from tripod_opt.motion.trajectory import Trajectory, phase_labels
 from tripod_opt.ocp.bridge import PinocchioBridge
+from tripod_opt.ocp.builder import Parameters, Relaxation, Rows, Variables
 from tripod_opt.ocp.channels import SWING_SCALE, TRUNK_SCALE, Channel, ChannelId, sparse_dm
 from tripod_opt.ocp.constraints import (
     CATALOGUE,
@@ -52,231 +49,20 @@ from tripod_opt.ocp.constraints import (
     is_enabled,
 )
 from tripod_opt.ocp.costs import CostRows, cost_terms
+from tripod_opt.ocp.ipopt import (
+    DEFAULT_IPOPT,
+    NEAR_OPTIMUM_IPOPT,
+    WARM_START_IPOPT,
+    IterationHook,
+    SigintDuringSolve,
+)
 from tripod_opt.ocp.lifted import N_U, N_Z, Lift, LiftedNlp, nlp_functions
 from tripod_opt.ocp.points import Points, TrunkEnds
+from tripod_opt.ocp.result import SUCCESS, Iteration, OcpResult
 from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
-from tripod_opt.ocp.watchdog import Watchdog, WatchdogRule
-
-DEFAULT_IPOPT = {
-    "max_iter": 1000,
-    "tol": 1e-8,
-    "acceptable_tol": 1e-6,
-    "print_level": 5,
-    "print_frequency_iter": 10,
-    "sb": "yes",
-    # monotone (Fiacco–McCormick) barrier: from the baseline it takes as many iterations as the adaptive one, each
-    # cheaper (no quality-function search, one factorisation), and it reaches the optimum the full-row NLP reaches
-    # (docs/optimisation.md, "Screened limit rows")
-    "mu_strategy": "monotone",
-}
-SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-# IPOPT's own verdict that the rows cannot all hold (locally): the only statuses the elastic diagnosis is for
-INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
-CAPPED = ("Maximum_Iterations_Exceeded", "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded")
-
-
-@dataclass
-class Variables:
-    """Decision variables as named scaled matrices, collected in order (CasADi MX or SX symbols)."""
-
-    kind: type = ca.MX
-    syms: list = field(default_factory=list)
-    lower: list = field(default_factory=list)
-    upper: list = field(default_factory=list)
-    init: list = field(default_factory=list)
-
-    def add(self, name: str, shape: tuple[int, int], lower, upper, init) -> ca.MX:
-        sym = self.kind.sym(name, *shape)
-        for store, value in ((self.lower, lower), (self.upper, upper), (self.init, init)):
-            store.append(np.broadcast_to(np.asarray(value, dtype=float), shape).ravel(order="F"))
-        self.syms.append(sym)
-        return sym
-
-    def vector(self) -> ca.MX:
-        return ca.vertcat(*[ca.vec(s) for s in self.syms])
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return np.concatenate(self.lower), np.concatenate(self.upper), np.concatenate(self.init)
-
-
-@dataclass
-class Parameters:
-    """NLP parameters: numbers a study may change without rebuilding the solver (weights, margins, scale)."""
-
-    kind: type = ca.MX
-    names: list = field(default_factory=list)
-    syms: list = field(default_factory=list)
-    values: list = field(default_factory=list)
-
-    def add(self, name: str, value: float):
-        sym = self.kind.sym(name)
-        self.names.append(name)
-        self.syms.append(sym)
-        self.values.append(float(value))
-        return sym
-
-    def vector(self):
-        return ca.vertcat(*self.syms) if self.syms else self.kind(0, 1)
-
-    def array(self) -> np.ndarray:
-        return np.array(self.values, dtype=float)
-
-
-@dataclass
-class Rows:
-    """Constraint rows (scaled) and their bounds, collected in order."""
-
-    expr: list = field(default_factory=list)
-    lower: list = field(default_factory=list)
-    upper: list = field(default_factory=list)
-
-    def add(self, expr, lower, upper) -> None:
-        self.expr.append(expr)
-        self.lower.append(np.asarray(lower, dtype=float))
-        self.upper.append(np.asarray(upper, dtype=float))
-
-    @property
-    def size(self) -> int:
-        """Rows collected so far."""
-        return sum(lower.size for lower in self.lower)
-
-
-class Relaxation(Protocol):
-    """Turns a block's scaled rows into relaxed rows (elastic diagnosis); `objective` then adds its penalty.
-    `starts` lists (variable, expression) pairs: the variable starts at the expression's value at the initial
-    guess (the slacks at the violation they relax)."""
-
-    starts: list
-
-    def relax(self, block: ConstraintBlock, row: ca.MX, lower: np.ndarray, upper: np.ndarray,
-              variables: Variables, rows: Rows) -> None: ...
-
-    def objective(self, f: ca.MX) -> ca.MX: ...
-
-
-WARM_START_IPOPT = {  # start from given primal and dual values, with the barrier parameter already small
-    "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-9,
-    "warm_start_bound_frac": 1e-9,
-    "warm_start_slack_bound_push": 1e-9,
-    "warm_start_slack_bound_frac": 1e-9,
-    "warm_start_mult_bound_push": 1e-9,
-    "mu_init": 1e-6,
-    "mu_strategy": "adaptive",  # from a nearby optimum: 10 iterations after a 1 mm margin change, 19 monotone
-}
-
-# A primal start that is already the optimum of a neighbouring problem (another grid: `ocp.start = "coarse"`):
-# IPOPT's default barrier (0.1) would first push it back to the middle of its bounds. Started at 1e-6, N = 80
-# from the N = 10 optimum takes 22 iterations, against 45 at 0.1 (which then lands in another local optimum) and
-# 46 from the baseline (docs/optimisation.md "Coarse-to-fine start").
-# Only for nearly feasible starts: from the screened optimum crossing a speed limit it cost 2 iterations and reached
-# a 9 % worse optimum. The fatrop route has its own value (stagewise.NEAR_OPTIMUM_FATROP).
-NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
-
-
-@dataclass(frozen=True)
-class OcpResult:
-    status: str
-    success: bool
-    iterations: int
-    solve_time_s: float
-    bridge_time_s: float
-    cost_terms: dict[str, float]
-    objective: float
-    x: np.ndarray  # scaled optimal decision vector
-    worst_violation: dict[str, float]  # per family: max physical violation at the constraint points
-    start: str
-    lam_x: np.ndarray | None = None  # multipliers of the variable bounds, for a warm start
-    lam_g: np.ndarray | None = None  # multipliers of the constraint rows
-    watchdog: str = ""  # why the watchdog stopped IPOPT ("stalled", "diverged"), "" when it did not
-    row_violation: float = float("nan")  # largest violation of a row's bounds at x (scaled rows)
-
-    @property
-    def stopped(self) -> bool:
-        """IPOPT was stopped from outside (an iteration callback asked it to), not by its own criteria."""
-        return self.status == "User_Requested_Stop"
-
-    @property
-    def outcome(self) -> str:
-        """How IPOPT ended: "solved"; "infeasible" (IPOPT's own verdict that the rows cannot all hold, locally);
-        "capped" (an iteration or time limit); "stalled" or "diverged" (the watchdog stopped it, `watchdog.py`);
-        "stopped" (asked from outside) or "failed" (a numerical failure). Only "solved" is an answer: what the
-        others mean for the problem is the elastic problem's decision (`checks.diagnose.decide`)."""
-        if self.success:
-            return "solved"
-        if self.watchdog:
-            return self.watchdog
-        if self.status in INFEASIBLE:
-            return "infeasible"
-        if self.status in CAPPED:
-            return "capped"
-        return "stopped" if self.stopped else "failed"
-
-
-@dataclass(frozen=True)
-class Iteration:
-    """What the iteration callback sees: IPOPT's iteration number, the current objective (scaled: 1 at the
-    baseline) and the largest violation of a row's bounds (scaled rows, as IPOPT sees them)."""
-
-    number: int
-    objective: float
-    violation: float = float("nan")
-    elapsed_s: float = float("nan")  # since the solve started
-
-
-class _IterationHook(ca.Callback):
-    """nlpsol's `iteration_callback`: reports each iteration, and stops IPOPT when `should_stop()` says so or the
-    watchdog (`watchdog.py`: stalled far from feasibility, or diverging) trips."""
-
-    def __init__(self, n_x: int, n_g: int, n_p: int):
-        ca.Callback.__init__(self)
-        self.sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "p": n_p, "lam_p": n_p, "f": 1}
-        self.progress: Callable[[Iteration], None] | None = None
-        self.should_stop: Callable[[], bool] | None = None
-        self.watchdog: Watchdog | None = None
-        self.count = 0
-        self.bounds: tuple[np.ndarray, np.ndarray] | None = None  # (lbg, ubg) of the solve, set by `start`
-        self.started = time.perf_counter()
-        self.construct("iteration_hook", {})
-
-    def start(self, bounds: tuple[np.ndarray, np.ndarray], progress, should_stop, watchdog: Watchdog) -> None:
-        """Set up the hook for one solve."""
-        self.bounds, self.progress, self.should_stop, self.watchdog = bounds, progress, should_stop, watchdog
-        self.count, self.started = 0, time.perf_counter()
-
-    def get_n_in(self) -> int:
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i: int) -> str:
-        return "stop"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
-
-    def eval(self, arg):
-        self.count += 1
-        if _SigintDuringSolve.pending:  # Ctrl-C arrived while no Python callback ran: stop at this iteration
-            return [1]
-        violation = 0.0
-        if self.bounds is not None and self.sizes["g"]:
-            g = np.asarray(arg[2]).ravel()
-            with np.errstate(invalid="ignore"):
-                violation = float(np.max(np.maximum(self.bounds[0] - g, g - self.bounds[1]), initial=0.0))
-        objective = float(arg[1])
-        if self.progress is not None:
-            self.progress(Iteration(self.count - 1, objective, max(violation, 0.0),
-                                    time.perf_counter() - self.started))
-        tripped = self.watchdog is not None and self.watchdog(objective, violation)
-        asked = self.should_stop is not None and self.should_stop()
-        return [1 if tripped or asked else 0]
+from tripod_opt.ocp.watchdog import WatchdogRule
 
 
 class _Stages:
@@ -291,41 +77,6 @@ class _Stages:
         if self.progress is not None:
             self.progress(f"OCP: {what} ({now - self.last:.2f} s)")
         self.last = now
-
-
-class _SigintDuringSolve:
-    """Ctrl-C during `solve`: IPOPT ends at once and the solve raises KeyboardInterrupt after it returns.
-
-    Python's default handler raises KeyboardInterrupt wherever Python code runs; during a solve that is inside
-    one of CasADi's callbacks (the bridge, the lifted route's derivatives, the iteration hook), where CasADi
-    turns it into an evaluation error: IPOPT gives up (NonIpopt_Exception_Thrown) and the interrupt would be
-    lost, reported as a failed solve. This handler raises the same way and records that it did, so `solve`
-    re-raises once IPOPT has returned. Installed only over Python's default handler in the main thread: a
-    process that ignores SIGINT (a Dask worker) keeps ignoring it.
-    """
-
-    pending = False  # a SIGINT arrived during the current solve
-
-    def __enter__(self) -> _SigintDuringSolve:
-        self.previous = None
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            type(self).pending = False
-            self.previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    @classmethod
-    def _handle(cls, signum, frame) -> None:
-        cls.pending = True
-        raise KeyboardInterrupt
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if self.previous is None:  # not installed (another thread, or SIGINT handled elsewhere)
-            return
-        signal.signal(signal.SIGINT, self.previous)
-        pending, type(self).pending = type(self).pending, False
-        if pending and kind is None:
-            raise KeyboardInterrupt
 
 
 class GaitOcp:
@@ -741,7 +492,7 @@ class GaitOcp:
         has the iteration hook: the watchdog watches every solve."""
         key = repr(sorted(options.items()))
         if key not in self._solvers:
-            hook = _IterationHook(self.x.numel(), self.g.numel(), self.p0.size)
+            hook = IterationHook(self.x.numel(), self.g.numel(), self.p0.size)
             solver_options = {"ipopt": options, "error_on_fail": False, "print_time": options["print_level"] > 0,
                               "iteration_callback": hook}
             functions = None
@@ -762,10 +513,10 @@ class GaitOcp:
         """Solve with IPOPT from the warm start of the problem, or from `warm` (a result of the same NLP shape:
         its primal and dual values, IPOPT's warm-start options). `progress` is called at every iteration;
         when `should_stop()` returns True IPOPT stops (status User_Requested_Stop). Ctrl-C ends IPOPT at once and
-        raises KeyboardInterrupt here (`_SigintDuringSolve`), never a result. The solver is built on the
+        raises KeyboardInterrupt here (`SigintDuringSolve`), never a result. The solver is built on the
         first call and reused by the next ones (also by `with_config` copies)."""
         if self.cfg.ocp.route == "fatrop":
-            with _SigintDuringSolve():
+            with SigintDuringSolve():
                 return solve_stagewise(self, warm)
         options = self.ipopt_options(warm=warm is not None)
         start_args = {"x0": self.x0}
@@ -778,7 +529,7 @@ class GaitOcp:
         hook.start((self.lbg, self.ubg), progress, should_stop, watchdog)
         self.bridge.stats.reset()
         start = time.perf_counter()
-        with _SigintDuringSolve():
+        with SigintDuringSolve():
             sol = solver(lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg, p=self.p0, **start_args)
         elapsed = time.perf_counter() - start
         stats = solver.stats()

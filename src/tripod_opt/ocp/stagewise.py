@@ -43,6 +43,7 @@ import casadi as ca
 import numpy as np
 
 from tripod_opt.ocp.lifted import N_T, N_U, N_Z, Lift, LiftedNlp, NlpCallback
+from tripod_opt.ocp.result import OcpResult
 
 # The barrier parameter's path decides which local optimum fatrop reaches from the baseline and how fast. With
 # mu_init 1e-3 and mu_superlinear_decrease_power 1.2 it reached IPOPT's (every limit row) at N = 3, 10 and 20 in
@@ -597,8 +598,6 @@ def build_stagewise(ocp) -> float:
 def solve_stagewise(ocp, warm=None):
     """`GaitOcp.solve` on the fatrop route: from the problem's warm start or from `warm`'s primal values (the
     plugin ignores dual starts; docs/optimisation.md has what that costs), with no iteration hook."""
-    from tripod_opt.ocp.problem import OcpResult
-
     stagewise, solver, _ = stagewise_solver(ocp)
     x0 = ocp.x0
     if warm is not None:
@@ -615,7 +614,7 @@ def solve_stagewise(ocp, warm=None):
                      solve_time_s=out["seconds"], bridge_time_s=ocp.bridge.stats.total_seconds,
                      cost_terms=ocp.cost_terms(x), objective=out["f"], x=x, worst_violation=ocp.violations(x),
                      start=ocp.guess.source if warm is None else "previous solution",
-                     lam_x=out["lam_x"], lam_g=out["lam_g"])
+                     lam_x=out["lam_x"], lam_g=out["lam_g"], row_violation=ocp.row_violation(x))
 
 
 class _Values(_LagrangianCallback):

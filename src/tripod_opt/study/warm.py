@@ -16,7 +16,7 @@ import numpy as np
 
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory, phase_labels
-from tripod_opt.ocp.problem import OcpResult
+from tripod_opt.ocp.result import OcpResult
 from tripod_opt.ocp.warmstart import Motion
 
 
