@@ -252,7 +252,10 @@ def _cases_of_the_tables():
             kind = hints[name]
             for value in _outside(bound, int if kind is int else float):
                 default = getattr(cls(), name)
-                yield section, name, [value] * len(default) if isinstance(default, tuple) else value
+                if "tuple[tuple" in str(kind).replace("typing.Tuple", "tuple"):  # per phase or foot: 3 pairs
+                    yield section, name, [[value, value]] * 3
+                else:
+                    yield section, name, [value] * len(default) if isinstance(default, tuple) else value
 
 
 @pytest.mark.parametrize(("section", "name", "value"), list(_cases_of_the_tables()))

@@ -19,15 +19,21 @@ def _run(rule: WatchdogRule, history: list[tuple[float, float]]) -> tuple[int | 
     return None, dog.reason
 
 
-def test_a_solve_that_stays_far_from_feasibility_is_stalled_after_the_window():
+def test_a_solve_that_stays_far_from_feasibility_at_a_rising_objective_is_stalled_after_the_window():
     history = [(1.0 + k, 0.05) for k in range(200)]
-    assert _run(WatchdogRule(window=50), history) == (49, "stalled")
+    assert _run(WatchdogRule(window=50), history) == (50, "stalled")  # the window after the start
 
 
 def test_one_iterate_near_feasibility_in_the_window_keeps_it_going():
-    near = [(1.0, 0.05)] * 40 + [(1.0, STALL_VIOLATION / 2)] + [(1.0, 0.05)] * 49
+    near = [(1.0, 0.05)] + [(2.0, 0.05)] * 40 + [(2.0, STALL_VIOLATION / 2)] + [(2.0, 0.05)] * 49
     assert _run(WatchdogRule(window=50), near) == (None, "")
-    assert _run(WatchdogRule(window=50), near + [(1.0, 0.05)]) == (90, "stalled")
+    assert _run(WatchdogRule(window=50), near + [(2.0, 0.05)]) == (91, "stalled")
+
+
+def test_a_solve_whose_objective_falls_below_the_start_is_not_stalled():
+    """Far from feasibility but paying no objective for it (a free schedule's first iterations): going on."""
+    falling = [(1.0, 0.5)] + [(0.5, 2.0)] * 120
+    assert _run(WatchdogRule(window=50), falling) == (None, "")
 
 
 def test_a_converging_solve_is_never_stopped():
@@ -47,7 +53,7 @@ def test_divergence_is_caught_at_once(history, tripped_at):
 
 
 def test_zero_switches_a_rule_off():
-    assert _run(WatchdogRule(window=0), [(1.0, 0.05)] * 300) == (None, "")
+    assert _run(WatchdogRule(window=0), [(1.0, 0.05)] + [(2.0, 0.05)] * 300) == (None, "")
     assert _run(WatchdogRule(factor=0.0), [(1.0, 0.5), (1e9, 1e9)]) == (None, "")
 
 

@@ -172,6 +172,40 @@ class TrunkConfig:
 
 
 @dataclass(frozen=True)
+class TimingConfig:
+    """Phase durations as decision variables (docs/optimisation.md "Free timing and footholds"). Each phase runs on
+    normalised time s ∈ [0, 1], t = t_k + s T_k; the schedule keeps its phases, their order and swing legs."""
+
+    free: bool = False
+    """Let the optimiser choose every phase's duration T_k within the bounds below (false: `gait.phases` as given)."""
+    swing_bounds_s: tuple[float, ...] = (0.5, 4.0)
+    """[lower, upper] of every swing phase's duration [s]; the lower one is the swing's floor."""
+    transfer_bounds_s: tuple[float, ...] = (0.02, 2.0)
+    """[lower, upper] of every transfer phase's duration [s]. The floor must be > 0: velocities are dQ/ds / T_k, so a
+    phase of length 0 carries no motion (to drop a transfer, leave it out of `gait.phases`)."""
+    phase_bounds_s: tuple[tuple[float, ...], ...] = ()
+    """Per phase of `gait.phases` (zero-length transfers included), [lower, upper] [s] replacing the two above;
+    empty: the two above. [T, T] fixes a phase at T."""
+    cycle: str = "fixed"
+    """"fixed": Σ T_k equals the configured cycle (the sum of `gait.phases`); "free": within `cycle_bounds_s`."""
+    cycle_bounds_s: tuple[float, ...] = (1.0, 30.0)
+    """[lower, upper] of the cycle Σ T_k with `cycle = "free"` [s]."""
+    min_speed_m_s: float = 0.0
+    """With `cycle = "free"`, climb at least this fast: Σ T_k ≤ stride / speed [m/s] (0: no bound)."""
+
+
+@dataclass(frozen=True)
+class FootholdsConfig:
+    """Footholds as decision variables (docs/optimisation.md "Free timing and footholds"). The stride stays fixed: a
+    foot lands `gait.stride_m` above where it lifted off, so the cycle still climbs one stride."""
+
+    free: bool = False
+    """Let the optimiser place each foot's foothold at t = 0 within its box (false: `gait.footholds_m` as given)."""
+    box_half_m: tuple[tuple[float, ...], ...] = ((0.01, 0.01), (0.01, 0.01), (0.01, 0.01))
+    """Per foot, the half-sizes (x, y) of the box around its `gait.footholds_m` entry it may be placed in [m]."""
+
+
+@dataclass(frozen=True)
 class ConstraintsConfig:
     """Switches of the OCP's constraint families (docs/optimisation.md); the verification checks all of them."""
 
@@ -210,6 +244,11 @@ class WeightsConfig:
     """Weight of max |τ| over joints and time, an epigraph variable (the term in N m)."""
     energy: float = 0.0
     """Weight of ∫ Σ |τ q̇| dt, smoothed (the term in J)."""
+    mean_tau_sq: float = 0.0
+    """Weight of ∫ Σ τ² dt / T, the mean squared torque over the cycle: the servos' thermal load (the term in N² m²),
+    for a free cycle (`ocp.timing.cycle = "free"`), where ∫Στ² alone would prefer the shortest one."""
+    slowness: float = 0.0
+    """Weight of T / Δy, the inverse climbing speed (the term in s/m): with a free cycle, a reward for climbing fast."""
     acc_reg: float = 1e-6
     """ε of the regulariser ε ∫ Σ a² dt, which removes the acceleration checkerboard (docs/model.md "Numerical
     notes"); reported with every optimum."""
@@ -282,6 +321,10 @@ class OcpConfig:
     NLP re-ordered stage by stage, solved by fatrop (ocp/stagewise.py; exact Hessian only)."""
     trunk: TrunkConfig = field(default_factory=TrunkConfig)
     """The `[ocp.trunk]` table."""
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    """The `[ocp.timing]` table."""
+    footholds: FootholdsConfig = field(default_factory=FootholdsConfig)
+    """The `[ocp.footholds]` table."""
     constraints: ConstraintsConfig = field(default_factory=ConstraintsConfig)
     """The `[ocp.constraints]` table."""
     weights: WeightsConfig = field(default_factory=WeightsConfig)
@@ -453,7 +496,13 @@ BOUNDS: dict[type, dict[str, Bound]] = {
                 "reach_buffer_m": NON_NEGATIVE,
                 "limit_buffer_rad": NON_NEGATIVE, "stall_iterations": Bound(0),
                 "divergence_factor": Bound(0.0), "elastic_max_iter": Bound(1)},
-    WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg")},
+    WeightsConfig: {name: NON_NEGATIVE for name in ("tau_sq", "peak_tau", "energy", "acc_reg", "mean_tau_sq",
+                                                   "slowness")},
+    TimingConfig: {"swing_bounds_s": POSITIVE, "transfer_bounds_s": Bound(0.01, reason="a phase of length 0 has no "
+                   "time to scale"), "phase_bounds_s": Bound(0.01, reason="a phase of length 0 has no time to scale"),
+                   "cycle_bounds_s": POSITIVE, "min_speed_m_s": NON_NEGATIVE},
+    FootholdsConfig: {"box_half_m": Bound(0.0, 0.03, reason="a box wider than ±30 mm could turn a support line "
+                      "through the vertical, which the ZMP rows' orientation assumes it does not")},
     GripConfig: {"radius_m": NON_NEGATIVE, "half_sizes_m": NON_NEGATIVE, "adhesion_N": NON_NEGATIVE,
                  "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
     ServoConfig: {**{name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
@@ -469,6 +518,7 @@ CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
                 "hessian": ("exact", "limited-memory"), "route": ("lifted", "reference", "fatrop"),
                 "limit_rows": ("all", "screened")},
     TrunkConfig: {"mode": ("paper", "free")},
+    TimingConfig: {"cycle": ("fixed", "free")},
     GripConfig: {"pad_shape": PAD_SHAPES},
 }
 
@@ -486,7 +536,12 @@ RULES: dict[type, dict[str, str]] = {
                 "start_file": "an existing file with start file",
                 "hessian": "exact with route fatrop"},
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
-    WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
+    WeightsConfig: {key: "tau_sq + peak_tau + energy + mean_tau_sq > 0"
+                    for key in ("tau_sq", "peak_tau", "energy", "mean_tau_sq")},
+    TimingConfig: {"swing_bounds_s": "lower <= upper", "transfer_bounds_s": "lower <= upper",
+                   "phase_bounds_s": "one [lower, upper] per phase, containing none of another's",
+                   "cycle_bounds_s": "lower <= upper, around reachable sums", "free": "with trunk free"},
+    FootholdsConfig: {"box_half_m": "3 × (x, y)", "free": "with trunk free, not with grip"},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
     ServoConfig: {**{key: "6 values" for key in ("neutral_pulse_us", "us_per_rad", "horn_offset_rad")},
                   "direction": "6 values, each 1 or -1", "pulse_range_us": "lower < upper, neutral_pulse_us inside"},
@@ -506,11 +561,18 @@ def _collect_sections(cls: type, prefix: str) -> None:
 _collect_sections(Config, "")
 
 
+def _flat(value: Any) -> tuple:
+    """The numbers of a value, a tuple or a tuple of tuples."""
+    if not isinstance(value, tuple):
+        return (value,)
+    return tuple(v for item in value for v in _flat(item))
+
+
 def check_table(obj: Any, section: str) -> None:
     """The `BOUNDS` and `CHOICES` of one section's dataclass; raises ConfigError naming `section.key`."""
     for name, bound in BOUNDS.get(type(obj), {}).items():
         value = getattr(obj, name)
-        values = value if isinstance(value, tuple) else (value,)
+        values = _flat(value)
         _require(all(math.isfinite(v) and bound.holds(v) for v in values), f"{section}.{name}",
                  f"must be {bound.text()}, got {fmt(value)}" + (f" ({bound.reason})" if bound.reason else ""))
     for name, words in CHOICES.get(type(obj), {}).items():
@@ -613,6 +675,56 @@ def _validate_phases(cfg: Config) -> None:
              f"each leg must swing exactly once per cycle, got swing legs {swung}")
 
 
+def phase_duration_bounds(cfg: Config) -> list[tuple[float, float]]:
+    """[lower, upper] of each phase's duration with free timing, for the phases `motion.gait.build_gait` keeps (a
+    zero-length transfer is dropped, its bounds with it)."""
+    t = cfg.ocp.timing
+    every = [tuple(b) for b in t.phase_bounds_s] or [tuple(t.swing_bounds_s if p.swing_leg else t.transfer_bounds_s)
+                                                     for p in cfg.gait.phases]
+    return [b for b, p in zip(every, cfg.gait.phases) if p.duration_s > 0 or p.swing_leg]
+
+
+def _validate_schedule(cfg: Config) -> None:
+    """`[ocp.timing]` and `[ocp.footholds]`: bounds in order, one per phase, a cycle the bounds can make."""
+    t, f, o = cfg.ocp.timing, cfg.ocp.footholds, cfg.ocp
+    for key in ("swing_bounds_s", "transfer_bounds_s", "cycle_bounds_s"):
+        bounds = getattr(t, key)
+        _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.timing.{key}", f"needs [lower, upper], got "
+                 f"{fmt(bounds)}")
+    if t.phase_bounds_s:
+        _require(len(t.phase_bounds_s) == len(cfg.gait.phases), "ocp.timing.phase_bounds_s",
+                 f"needs one [lower, upper] per phase of gait.phases ({len(cfg.gait.phases)}), got "
+                 f"{len(t.phase_bounds_s)}")
+        for k, bounds in enumerate(t.phase_bounds_s):
+            _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.timing.phase_bounds_s[{k}]",
+                     f"needs [lower, upper], got {fmt(bounds)}")
+    _require(len(f.box_half_m) == 3 and all(len(b) == 2 for b in f.box_half_m), "ocp.footholds.box_half_m",
+             "needs one (x, y) per foot")
+    if not (t.free or f.free):
+        return
+    table = "ocp.timing.free" if t.free else "ocp.footholds.free"
+    _require(o.trunk.mode == "free", table, 'needs ocp.trunk.mode = "free": on the paper\'s line the trunk\'s speed '
+             "is the stride over the configured cycle")
+    _require(o.route != "reference", "ocp.route", 'free timing and footholds need the "lifted" or "fatrop" route')
+    _require(not (f.free and o.constraints.grip), "ocp.footholds.free",
+             "not with the grip family: its out-of-plane rows multiply the footholds by the feet's normal forces, "
+             "which the lifted route's exact Hessian does not cover; fix the footholds or switch grip off")
+    if not t.free:
+        return
+    bounds = phase_duration_bounds(cfg)
+    low, high = sum(b[0] for b in bounds), sum(b[1] for b in bounds)
+    if t.cycle == "fixed":
+        _require(low <= cfg.gait.cycle_s <= high, "ocp.timing", f"the phases' bounds make cycles of {fmt(low)} to "
+                 f"{fmt(high)} s, not the configured {fmt(cfg.gait.cycle_s)} s (timing.cycle = \"fixed\")")
+    else:
+        top = t.cycle_bounds_s[1]
+        if t.min_speed_m_s > 0:
+            top = min(top, cfg.gait.stride_m / t.min_speed_m_s)
+        _require(max(low, t.cycle_bounds_s[0]) <= min(high, top), "ocp.timing.cycle_bounds_s",
+                 f"no cycle between {fmt(t.cycle_bounds_s[0])} and {fmt(top)} s (cycle bounds and min_speed_m_s) "
+                 f"fits the phases' bounds, {fmt(low)} to {fmt(high)} s")
+
+
 def validate(cfg: Config) -> None:
     """Range and consistency checks that types alone cannot express."""
     for cls, section in SECTIONS.items():
@@ -650,8 +762,10 @@ def validate(cfg: Config) -> None:
         bounds = getattr(o.trunk, key)
         _require(len(bounds) == 2 and bounds[0] <= bounds[1], f"ocp.trunk.{key}",
                  f"needs [lower, upper], got {fmt(bounds)}")
-    _require(o.weights.tau_sq + o.weights.peak_tau + o.weights.energy > 0, "ocp.weights",
-             "at least one of tau_sq, peak_tau, energy must be > 0")
+    w = o.weights
+    _require(w.tau_sq + w.peak_tau + w.energy + w.mean_tau_sq > 0, "ocp.weights",
+             "at least one of tau_sq, peak_tau, energy, mean_tau_sq must be > 0")
+    _validate_schedule(cfg)
     validate_ipopt(o.ipopt)
     validate_grip(cfg.grip)
     validate_servo(cfg.servo)

@@ -131,7 +131,7 @@ def sample_points(robot: Robot, gait: Gait, motion: Motion, t: np.ndarray, label
     forces = torques.contact_forces.reshape(t.size, 6)  # (x, y) of feet 1–3
     ends = motion(np.array([0.0, gait.cycle_s]))
     points = Points(
-        t=t, phase=labels, swing_leg=traj.swing_leg, footholds=traj.footholds,
+        t=t, phase=labels, swing_leg=traj.swing_leg, footholds=traj.footholds, cycle_s=gait.cycle_s,
         q=ca.DM(traj.q.T), v=ca.DM(traj.v.T), a=ca.DM(traj.a.T), tau_full=ca.DM(tau_full.T), forces=ca.DM(forces.T),
         ends=TrunkEnds(ca.DM(ends.q[0, :3]), ca.DM(ends.v[0, :3]), ca.DM(ends.q[1, :3]), ca.DM(ends.v[1, :3])),
     )

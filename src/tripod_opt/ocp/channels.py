@@ -26,22 +26,26 @@ TRUNK_SCALE = np.array([0.01, 0.01, 0.1])  # m, m, rad
 SWING_SCALE = np.array([1.0, 1.0])  # rad
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True)
 class ChannelId:
-    """Which channel: the trunk (phase None) or the swing leg's joints in swing phase `phase`."""
+    """Which channel: the trunk over the cycle (phase None), the trunk over phase `phase` (`trunk`: free timing,
+    each phase on its own normalised time), or the swing leg's joints in swing phase `phase`."""
 
     phase: int | None = None
+    trunk: bool = False
 
     @property
     def is_trunk(self) -> bool:
-        return self.phase is None
+        return self.phase is None or self.trunk
 
     def rows(self, gait: Gait) -> slice:
         """Rows of q this channel holds."""
         return slice(0, BASE_DOF) if self.is_trunk else joint_rows(gait.phases[self.phase].swing_leg)
 
     def __str__(self) -> str:
-        return "trunk" if self.is_trunk else f"swing_phase{self.phase}"
+        if self.phase is None:
+            return "trunk"
+        return f"trunk_phase{self.phase}" if self.trunk else f"swing_phase{self.phase}"
 
 
 def sparse_dm(matrix: np.ndarray) -> ca.DM:

@@ -141,14 +141,16 @@ class Box:
     upper: tuple[float, ...]
     scale: tuple[float, ...]
     buffer: tuple[float, ...]
-    reference: tuple[Callable[[np.ndarray], np.ndarray] | None, ...]  # per coordinate, a function of t [s]
+    # per coordinate, a function of (t [s], the cycle T [s]), numbers or expressions (free timing)
+    reference: tuple[Callable[[object, object], object] | None, ...]
+    cycle_s: float = 0.0  # the gait's own cycle, for `bounds_at`
 
     def bounds_at(self, t: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Unbuffered (lower, upper) of coordinate k of the box at times t, reference added."""
+        """Unbuffered (lower, upper) of coordinate k of the box at times t of the gait's own schedule."""
         ref = self.reference[k]
         if ref is None:
             return np.full(t.size, self.lower[k]), np.full(t.size, self.upper[k])
-        offset = ref(t)
+        offset = np.asarray(ref(t, self.cycle_s), dtype=float)
         return offset + self.lower[k], offset + self.upper[k]
 
 
@@ -166,7 +168,10 @@ def box_blocks(family: str, box: Box, pts: Points, skip: np.ndarray | None = Non
     for k, c in enumerate(box.coords):
         row = values[c, cols]
         if box.reference[k] is not None:
-            row = row - ca.DM(box.reference[k](pts.t[cols])).T
+            if pts.free_timing:
+                row = row - box.reference[k](pts.time_at(cols), pts.cycle_time(cols))
+            else:
+                row = row - ca.DM(box.reference[k](pts.t[cols], pts.cycle_s)).T
         rows.append(row)
     lower = np.array(box.lower) + np.array(box.buffer)
     upper = np.array(box.upper) - np.array(box.buffer)
@@ -252,13 +257,15 @@ class Swing(ConstraintFamily):
 
     def blocks(self, pts: Points) -> list[ConstraintBlock]:
         blocks = []
+        stride = ca.DM([0.0, self.gait.stride_m])
         for phase in self.gait.swing_phases:
             cols_phase = pts.cols(phase.index)
             i = phase.swing_leg - 1
             leg = self.robot.legs[i]
             j = joint_rows(phase.swing_leg).start
-            for col, target, when in ((cols_phase[0], phase.footholds_start_m[i], "lift-off"),
-                                      (cols_phase[-1], phase.footholds_end_m[i], "touch-down")):
+            landing = pts.foot(i, cols_phase[:1])  # where the swinging foot is going (free footholds: a variable)
+            for col, target, when in ((cols_phase[0], landing - stride, "lift-off"),
+                                      (cols_phase[-1], landing, "touch-down")):
                 q, v, a = pts.q[:, col], pts.v[:, col], pts.a[:, col]
                 foot = ca.vertcat(*fk_core(leg, (q[0], q[1], q[2]), q[j], q[j + 1]))
                 vel, _ = foot_rates_core(leg, (q[0], q[1], q[2]), (v[0], v[1], v[2]), (a[0], a[1], a[2]),
@@ -274,6 +281,11 @@ class Swing(ConstraintFamily):
 def _cross(d: np.ndarray, f: ca.MX) -> ca.MX:
     """d × f for numeric d (n, 2) and symbolic f (2, n): a (1, n) row."""
     return ca.DM(d[:, 0]).T * f[1, :] - ca.DM(d[:, 1]).T * f[0, :]
+
+
+def _cross_sym(d, f):
+    """d × f for symbolic d and f, both (2, n): a (1, n) row."""
+    return d[0, :] * f[1, :] - d[1, :] * f[0, :]
 
 
 @dataclass(frozen=True)
@@ -311,14 +323,20 @@ class Zmp(ConstraintFamily):
         for phase in self.gait.swing_phases:
             cols = pts.cols(phase.index)
             ia, ib = [leg - 1 for leg in phase.stance_legs]
-            d = pts.footholds[cols, ib] - pts.footholds[cols, ia]
+            d = pts.footholds[cols, ib] - pts.footholds[cols, ia]  # the gait's own feet: orientation and scale
             length = np.linalg.norm(d, axis=1)
             sigma = np.sign(d[:, 0] * -GRAVITY_W[1] - d[:, 1] * -GRAVITY_W[0])
             fa = pts.forces[2 * ia : 2 * ia + 2, cols]
             fb = pts.forces[2 * ib : 2 * ib + 2, cols]
-            cross_b = ca.DM(sigma).T * _cross(d, fb)
-            cross_total = ca.DM(sigma).T * _cross(d, fa + fb)
-            ratio = margin * ca.DM(1.0 / length).T  # margin may be an NLP parameter
+            if pts.feet is None:
+                cross_b = ca.DM(sigma).T * _cross(d, fb)
+                cross_total = ca.DM(sigma).T * _cross(d, fa + fb)
+                ratio = margin * ca.DM(1.0 / length).T  # margin may be an NLP parameter
+            else:  # free footholds: the support line of the feet where they are placed (σ cannot flip: config)
+                line = pts.foot(ib, cols) - pts.foot(ia, cols)
+                cross_b = ca.DM(sigma).T * _cross_sym(line, fb)
+                cross_total = ca.DM(sigma).T * _cross_sym(line, fa + fb)
+                ratio = margin / ca.sqrt(ca.sum1(line**2))
             rows = ca.vertcat(cross_b - ratio * cross_total, (1 - ratio) * cross_total - cross_b, cross_total)
             static = length * weight * np.abs(np.cos(np.arctan2(d[:, 1], d[:, 0])))
             lower = np.column_stack([np.zeros(cols.size), np.zeros(cols.size), 0.01 * static]).ravel()
@@ -466,15 +484,16 @@ class TrunkBounds(ConstraintFamily):
     def exact(self) -> TrunkBounds:
         return dataclasses.replace(self, buffer=(0.0, 0.0, 0.0))
 
-    def _paper_y(self, t: np.ndarray) -> np.ndarray:
-        return self.gait.paper_trunk_path(t)[0][:, 1]
+    def _paper_y(self, t, cycle_s):
+        """The paper's line y0 + Δy t / T at times t of a cycle T (numbers, or expressions with free timing)."""
+        return self.gait.trunk_start_m[1] + self.gait.stride_m * t / cycle_s
 
     def boxes(self) -> list[Box]:
         if not self.free_trunk:
             return []
         scale = (POSITION_SCALE_M, POSITION_SCALE_M, YAW_SCALE_RAD)
         return [Box("trunk x, y offset, yaw", "q", (0, 1, 2), self.lower, self.upper, scale, self.buffer,
-                    (None, self._paper_y, None))]
+                    (None, self._paper_y, None), self.gait.cycle_s)]
 
 
 @dataclass(frozen=True)

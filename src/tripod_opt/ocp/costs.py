@@ -9,6 +9,11 @@ peak term is an epigraph: a variable t with rows t ≥ |τ_j(t_m)|. Units are SI
 - ``energy``   ∫ Σ_j s_j dt, s_j(t_m) ≥ |τ_j q̇_j(t_m)|      [J], an epigraph at every point (exact at the optimum)
 - ``acc_reg``  ∫ Σ_i a_i² dt over all 9 coordinates       [(m or rad)² s⁻³] (docs/model.md "Numerical notes")
 - ``peak_tau`` t ≥ |τ_j(t_m)| for all joints and points   [N m]
+- ``mean_tau_sq`` ∫ Σ_j τ_j² dt / T, T the cycle          [N² m²] (the servos' thermal load)
+- ``slowness`` T / Δy, the inverse climbing speed          [s/m]
+
+With free timing (`schedule.py`) the quadrature weights are T_k w̄_m, T_k the phase's duration (a variable) and w̄_m
+the weights over its normalised time, and T the cycle Σ T_k: `pts.quadrature()`, `pts.cycle_time()`.
 """
 
 from __future__ import annotations
@@ -59,9 +64,9 @@ class CostTerm:
         raise NotImplementedError
 
 
-def _integral(integrand: ca.MX, w: np.ndarray) -> ca.MX:
-    """Σ_m w_m Σ_rows integrand[:, m]."""
-    return ca.sum2(ca.sum1(integrand) * ca.DM(w).T)
+def _integral(integrand: ca.MX, w) -> ca.MX:
+    """Σ_m w_m Σ_rows integrand[:, m]; `w` (1, M), numbers or expressions."""
+    return ca.sum2(ca.sum1(integrand) * (ca.DM(w).T if isinstance(w, np.ndarray) else w))
 
 
 class TauSq(CostTerm):
@@ -85,6 +90,9 @@ class Energy(CostTerm):
 
     def build(self, pts, quadrature, add_variable, rows):
         power = pts.tau * pts.v[3:, :]
+        if pts.free_timing:  # s T_k is the variable, so that the objective Σ w̄_m (s T_k) stays linear in it
+            power = power * ca.repmat(pts.duration, power.shape[0], 1)
+            quadrature = ca.DM(pts.unit_weights()).T
         # no bound s ≥ 0: the rows imply it, and with it three constraints would be active wherever the power is
         # zero (degenerate; τ² + energy took 558 iterations with it, 457 without)
         scaled = add_variable("energy_power", power.shape, -np.inf, np.inf, 0.0)
@@ -117,6 +125,34 @@ class PeakTau(CostTerm):
         return peak
 
 
-def cost_terms(tau_max_Nm: np.ndarray) -> tuple[CostTerm, ...]:
+class MeanTauSq(CostTerm):
+    """∫ Σ τ² dt over the cycle T: the mean squared torque, the servos' thermal load. With a free cycle it does
+    not reward the shortest cycle as ∫Στ² does."""
+
+    name = "mean_tau_sq"
+    unit = "N² m²"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        cycle = pts.cycle_time()
+        if not isinstance(cycle, float):  # each point by the cycle in its own vector
+            return _integral(ca.sum1(pts.tau**2) / cycle, quadrature)
+        return _integral(pts.tau**2, quadrature) / cycle
+
+
+@dataclass(frozen=True)
+class Slowness(CostTerm):
+    """T / Δy, the inverse of the climbing speed [s/m]: weighted, a reward for climbing fast (a free cycle)."""
+
+    stride_m: float
+
+    name: ClassVar[str] = "slowness"
+    unit: ClassVar[str] = "s/m"
+
+    def build(self, pts, quadrature, add_variable, rows):
+        cycle = pts.cycle_time(np.array([0]))
+        return (cycle if isinstance(cycle, (ca.SX, ca.MX)) else ca.DM(cycle)) / self.stride_m
+
+
+def cost_terms(tau_max_Nm: np.ndarray, stride_m: float) -> tuple[CostTerm, ...]:
     """Every term the config can weight, in the order the objective sums them."""
-    return (TauSq(), Energy(), AccReg(), PeakTau(float(np.max(tau_max_Nm))))
+    return (TauSq(), Energy(), AccReg(), PeakTau(float(np.max(tau_max_Nm))), MeanTauSq(), Slowness(stride_m))

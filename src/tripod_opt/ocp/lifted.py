@@ -49,8 +49,8 @@ U_SLICES = ((0, 9), (9, 18), (18, 27), (27, 33))  # q, v, a, f inside u: the bri
 class Lift:
     """The lifted symbols of a GaitOcp: z(x) (21, M), free U (33, M) and T (9, M), and the assembly by phase."""
 
-    zexpr: ca.SX  # (21, M) in x
-    u: ca.SX  # (33, M) free
+    zexpr: ca.SX  # (21 + the free schedule's rows, M) in x
+    u: ca.SX  # (33 + the same rows, M) free
     tau: ca.SX  # (9, M) free
     # (first point, points, (z, feet) ↦ u of one point, the phase's footholds (6,)): `problem._point_assembly`
     phases: tuple[tuple[int, int, ca.Function, np.ndarray], ...]
@@ -159,6 +159,8 @@ class LiftedNlp:
         self.point_model, self.stats = point_model, stats
         self.n_x, self.n_g, self.n_p = int(x.numel()), int(g.numel()), int(p.numel())
         self.n_points = m = int(lift.u.shape[1])
+        # N_Z and N_U, plus the free schedule's rows (`schedule.py`), which u passes on from z
+        self.n_z, self.n_u = int(lift.zexpr.shape[0]), int(lift.u.shape[0])
         self._affine_map(x, lift.zexpr)
         done("the point vectors' affine map z = Bx + b")
         self._assembly(lift.phases)
@@ -180,10 +182,10 @@ class LiftedNlp:
         h_ut, grad_ut = ca.hessian(phi, ut)
         self._hess_fn = _Fast(ca.Function("lifted_hess", [*args, lam_f, lam_g], [h_ut, grad_ut]))
         done("the Lagrangian's second derivatives in the point variables")
-        n_uv = N_U * m
+        n_uv = self.n_u * m
         rows, cols = _csc(h_ut.sparsity())
         self._h_parts = {}
-        for key, (r0, c0, nr, nc) in {"uu": (0, 0, N_U, N_U), "ut": (0, n_uv, N_U, N_T),
+        for key, (r0, c0, nr, nc) in {"uu": (0, 0, self.n_u, self.n_u), "ut": (0, n_uv, self.n_u, N_T),
                                       "tt": (n_uv, n_uv, N_T, N_T)}.items():
             mask = (rows >= r0) & (rows < r0 + nr * m) & (cols >= c0) & (cols < c0 + nc * m)
             sp = ca.Sparsity.triplet(nr * m, nc * m, (rows[mask] - r0).tolist(), (cols[mask] - c0).tolist())
@@ -207,15 +209,15 @@ class LiftedNlp:
         self.b = b0
         self.b_rows, self.b_cols = _csc(jac.sparsity())
         self.b_vals = bmat
-        self._b_by_z = _padded_rows(self.b_rows, N_Z * self.n_points)
-        shape = (N_Z * self.n_points, self.n_x)
+        self._b_by_z = _padded_rows(self.b_rows, self.n_z * self.n_points)
+        shape = (self.n_z * self.n_points, self.n_x)
         self._b_csr = sparse.csr_array((bmat, (self.b_rows, self.b_cols)), shape=shape)
         self._bt_csr = self._b_csr.T.tocsr()
 
     def _assembly(self, phases) -> None:
         """Per phase: z ↦ u, its Jacobian A_z and the curvature Σ c_i ∇²A_i, one-point functions of (z, feet)
         shared by the phases that swing the same leg, compiled (`codegen`) and mapped over the phase's points."""
-        z1, c1, f1 = ca.SX.sym("z", N_Z), ca.SX.sym("c", N_U), ca.SX.sym("feet", 6)
+        z1, c1, f1 = ca.SX.sym("z", self.n_z), ca.SX.sym("c", self.n_u), ca.SX.sym("feet", 6)
         kinds: dict[str, list[ca.Function]] = {}
         patterns: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for _, _, point_fn, _ in phases:
@@ -231,8 +233,8 @@ class LiftedNlp:
         flat = codegen.compiled([fn for fns in kinds.values() for fn in fns])
         kinds = {name: flat[3 * k:3 * k + 3] for k, name in enumerate(kinds)}
         self._phases = []
-        a_pattern = np.zeros((self.n_points, N_U, N_Z), dtype=bool)
-        curv_pattern = np.zeros((self.n_points, N_Z, N_Z), dtype=bool)
+        a_pattern = np.zeros((self.n_points, self.n_u, self.n_z), dtype=bool)
+        curv_pattern = np.zeros((self.n_points, self.n_z, self.n_z), dtype=bool)
         for start, count, point_fn, feet in phases:
             u_fn, a_fn, c_fn = kinds[point_fn.name()]
             maps = (_Fast(u_fn.map(f"{u_fn.name()}_{count}", "serial", count, [1], [])),
@@ -244,21 +246,21 @@ class LiftedNlp:
 
     # a (n, count) matrix's column-major non-zeros are the row-major entries of its (count, n) transpose
     def _u_of(self, z: np.ndarray) -> np.ndarray:
-        u = np.empty((self.n_points, N_U))
+        u = np.empty((self.n_points, self.n_u))
         for cols, feet, u_fn, _, _ in self._phases:
-            u[cols] = u_fn(z[cols], feet)[0].reshape(-1, N_U)
+            u[cols] = u_fn(z[cols], feet)[0].reshape(-1, self.n_u)
         return u
 
     def _a_of(self, z: np.ndarray) -> np.ndarray:
-        out = np.empty((self.n_points, N_U, N_Z))
+        out = np.empty((self.n_points, self.n_u, self.n_z))
         for cols, feet, _, a_fn, _ in self._phases:
-            out[cols] = a_fn(z[cols], feet)[0].reshape(-1, N_Z, N_U).transpose(0, 2, 1)
+            out[cols] = a_fn(z[cols], feet)[0].reshape(-1, self.n_z, self.n_u).transpose(0, 2, 1)
         return out
 
     def _curv_of(self, z: np.ndarray, c: np.ndarray) -> np.ndarray:
-        out = np.empty((self.n_points, N_Z, N_Z))
+        out = np.empty((self.n_points, self.n_z, self.n_z))
         for cols, feet, _, _, c_fn in self._phases:
-            out[cols] = c_fn(z[cols], c[cols], feet)[0].reshape(-1, N_Z, N_Z).transpose(0, 2, 1)
+            out[cols] = c_fn(z[cols], c[cols], feet)[0].reshape(-1, self.n_z, self.n_z).transpose(0, 2, 1)
         return out
 
     # --- fixed patterns and products -------------------------------------------------------------
@@ -270,18 +272,18 @@ class LiftedNlp:
         gu_r, gu_c = _csc(gu.sparsity())
         gt_r, gt_c = _csc(gt.sparsity())
         # D = g_U A_z + g_T K over (row, point·21 + j): pairs from g_U's (r, p·33 + i) × A_z[p, i, j]
-        gu_p, gu_i = gu_c // N_U, gu_c % N_U
-        a_pad = self._a_pattern.reshape(m * N_U, N_Z)
-        e_u, j_u = np.nonzero(a_pad[gu_p * N_U + gu_i])
+        gu_p, gu_i = gu_c // self.n_u, gu_c % self.n_u
+        a_pad = self._a_pattern.reshape(m * self.n_u, self.n_z)
+        e_u, j_u = np.nonzero(a_pad[gu_p * self.n_u + gu_i])
         gt_p, gt_k = gt_c // N_T, gt_c % N_T
-        e_t = np.repeat(np.arange(gt_r.size), N_Z)
-        j_t = np.tile(np.arange(N_Z), gt_r.size)
-        d_keys_u = (gu_p[e_u] * N_Z + j_u) * n_g + gu_r[e_u]
-        d_keys_t = (gt_p[e_t] * N_Z + j_t) * n_g + gt_r[e_t]
+        e_t = np.repeat(np.arange(gt_r.size), self.n_z)
+        j_t = np.tile(np.arange(self.n_z), gt_r.size)
+        d_keys_u = (gu_p[e_u] * self.n_z + j_u) * n_g + gu_r[e_u]
+        d_keys_t = (gt_p[e_t] * self.n_z + j_t) * n_g + gt_r[e_t]
         d_keys, inverse = np.unique(np.concatenate([d_keys_u, d_keys_t]), return_inverse=True)
         self._d_size = d_keys.size
-        self._d_u = _Product(inverse[:e_u.size], e_u, (gu_p[e_u] * N_U + gu_i[e_u]) * N_Z + j_u, d_keys.size)
-        self._d_t = _Product(inverse[e_u.size:], e_t, (gt_p[e_t] * N_T + gt_k[e_t]) * N_Z + j_t, d_keys.size)
+        self._d_u = _Product(inverse[:e_u.size], e_u, (gu_p[e_u] * self.n_u + gu_i[e_u]) * self.n_z + j_u, d_keys.size)
+        self._d_t = _Product(inverse[e_u.size:], e_t, (gt_p[e_t] * N_T + gt_k[e_t]) * self.n_z + j_t, d_keys.size)
         # ∂g/∂x = g_x + D B
         d_rows, d_z = d_keys % n_g, d_keys // n_g
         d_idx, kb = _expand(d_z, self._b_by_z)
@@ -296,19 +298,19 @@ class LiftedNlp:
     def _hessian_plan(self) -> None:
         """The structural pattern of each H_m and the plan mapping B_mᵀ H_m B_m into triu(∇²L)."""
         offsets = np.cumsum([0, *self.point_model.in_dims])
-        w = np.zeros((N_U, N_U))
+        w = np.zeros((self.n_u, self.n_u))
         for i in range(4):
             for j in range(4):
                 if not self.point_model.second_block_is_zero(i, j):
                     w[offsets[i]:offsets[i + 1], offsets[j]:offsets[j + 1]] = 1.0
         uu, ut, tt = (self._h_parts[k][1].pattern().astype(float) for k in ("uu", "ut", "tt"))
-        dense_j = np.ones((N_T, N_U))
+        dense_j = np.ones((N_T, self.n_u))
         q = uu + ut @ dense_j + (ut @ dense_j).transpose(0, 2, 1) + dense_j.T @ tt @ dense_j + w
         a = self._a_pattern.astype(float)
         pattern = (a.transpose(0, 2, 1) @ (q > 0) @ a + self._curv_pattern) > 0
         p_idx, i_idx, j_idx = np.nonzero(pattern)
-        e, ki = _expand(p_idx * N_Z + i_idx, self._b_by_z)
-        kj_pad = self._b_by_z[(p_idx * N_Z + j_idx)[e]]
+        e, ki = _expand(p_idx * self.n_z + i_idx, self._b_by_z)
+        kj_pad = self._b_by_z[(p_idx * self.n_z + j_idx)[e]]
         valid = kj_pad >= 0
         e = np.broadcast_to(e[:, None], kj_pad.shape)[valid]
         ki = np.broadcast_to(ki[:, None], kj_pad.shape)[valid]
@@ -321,9 +323,9 @@ class LiftedNlp:
         self.hess_sparsity = ca.Sparsity.triplet(self.n_x, self.n_x, (h_keys % self.n_x).tolist(),
                                                  (h_keys // self.n_x).tolist())
         # B is constant: the point blocks H_m ↦ triu(Σ_m B_mᵀ H_m B_m) is one fixed sparse matrix
-        local = (p_idx[e] * N_Z + i_idx[e]) * N_Z + j_idx[e]
+        local = (p_idx[e] * self.n_z + i_idx[e]) * self.n_z + j_idx[e]
         self._h_map = sparse.csr_array((self.b_vals[ki] * self.b_vals[kj], (np.searchsorted(h_keys, keys), local)),
-                                       shape=(h_keys.size, self.n_points * N_Z * N_Z))
+                                       shape=(h_keys.size, self.n_points * self.n_z * self.n_z))
 
     # --- evaluation --------------------------------------------------------------------------------
 
@@ -337,7 +339,7 @@ class LiftedNlp:
         if c is not None and np.array_equal(c.x, x) and np.array_equal(c.p, p):
             return c
         zflat = self.b + self._b_csr @ x
-        z = zflat.reshape(self.n_points, N_Z)
+        z = zflat.reshape(self.n_points, self.n_z)
         u = self._u_of(z)
         inputs = [np.ascontiguousarray(u[:, a:b]) for a, b in U_SLICES]
         start = time.perf_counter()
@@ -345,8 +347,10 @@ class LiftedNlp:
         tau, jacobians = self.point_model.values_and_jacobians(inputs)
         self._timed(1, start)
         f, g = self._fg_fn(x, u, tau, p)
-        self._cache = _State(x.copy(), p.copy(), z, u, tau, float(f[0]), g.copy(), inputs,
-                             jac_u=np.concatenate(jacobians, axis=2))
+        jac_u = np.concatenate(jacobians, axis=2)
+        if jac_u.shape[2] < self.n_u:  # τ does not depend on the schedule's rows of u
+            jac_u = np.concatenate([jac_u, np.zeros((*jac_u.shape[:2], self.n_u - jac_u.shape[2]))], axis=2)
+        self._cache = _State(x.copy(), p.copy(), z, u, tau, float(f[0]), g.copy(), inputs, jac_u=jac_u)
         return self._cache
 
     def _first_order(self, s: _State) -> _State:
@@ -365,7 +369,7 @@ class LiftedNlp:
         s = self._first_order(self.state(x, p))
         fx, fu, ft = self._grad_fn(s.x, s.u, s.tau, s.p)
         m = self.n_points
-        fz = (np.einsum("mij,mi->mj", s.a_z, fu.reshape(m, N_U))
+        fz = (np.einsum("mij,mi->mj", s.a_z, fu.reshape(m, self.n_u))
               + np.einsum("mkj,mk->mj", s.k_z, ft.reshape(m, N_T))).ravel()
         return fx + self._bt_csr @ fz
 
@@ -384,7 +388,7 @@ class LiftedNlp:
         m = self.n_points
         h_vals, grad_ut = self._hess_fn(s.x, s.u, s.tau, s.p, lam_f, lam_g)
         uu, ut, tt = (blocks.dense(h_vals[mask]) for mask, blocks in (self._h_parts[k] for k in ("uu", "ut", "tt")))
-        phi_u, phi_t = grad_ut[:N_U * m].reshape(m, N_U), grad_ut[N_U * m:].reshape(m, N_T)
+        phi_u, phi_t = grad_ut[:self.n_u * m].reshape(m, self.n_u), grad_ut[self.n_u * m:].reshape(m, N_T)
         j, a_z, k_z = s.jac_u, s.a_z, s.k_z
         start = time.perf_counter()
         q = self.point_model.add_weighted_second_derivatives(s.bridge_inputs, phi_t, uu)  # uu is ours: in place

@@ -50,10 +50,49 @@ class Points:
     # per-point decision variables that families declared (`ConstraintFamily.auxiliaries`), by name, physical
     # (rows, M) with zero columns where a variable is not defined; empty on numeric points (verification)
     aux: Mapping[str, Matrix] = field(default_factory=dict)
+    # the schedule where it is free (`schedule.py`); None: the gait's own numbers, `t`, `footholds`, `weights_s`
+    time: Matrix | None = None  # (1, M) physical time [s]
+    cycle: Matrix | None = None  # (1, M) the cycle Σ T_k [s], at every point (rows of a point read its own column)
+    duration: Matrix | None = None  # (1, M) the duration T_k of each point's phase [s]
+    feet: Matrix | None = None  # (6, M) where each foot is, or (swinging) is going [m]
+    weights_s: np.ndarray | None = None  # (M,) quadrature weights of ∫ over the cycle at the gait's own timing [s]
+    nominal_duration_s: np.ndarray | None = None  # (M,) the gait's own duration of each point's phase [s]
+    cycle_s: float = 0.0  # the gait's own cycle [s]
 
     @property
     def size(self) -> int:
         return self.t.size
+
+    @property
+    def free_timing(self) -> bool:
+        return self.duration is not None
+
+    def time_at(self, cols: np.ndarray) -> Matrix:
+        """(1, n) physical time at the points `cols`."""
+        return self.time[:, cols.tolist()] if self.time is not None else ca.DM(self.t[cols]).T
+
+    def cycle_time(self, cols: np.ndarray | None = None) -> Matrix | float:
+        """The cycle [s]: the gait's own, or with free timing (1, n) at the points `cols` (all: None), so that a
+        row of a point reads the cycle from that point's own vector (the lifted route keeps points apart)."""
+        if self.cycle is None:
+            return self.cycle_s
+        return self.cycle if cols is None else self.cycle[:, cols.tolist()]
+
+    def quadrature(self) -> Matrix:
+        """(1, M) quadrature weights of ∫ dt over the cycle [s]: T_k w̄_m with free timing."""
+        if self.duration is None:
+            return ca.DM(self.weights_s).T
+        return self.duration * ca.DM(self.unit_weights()).T
+
+    def unit_weights(self) -> np.ndarray:
+        """(M,) the quadrature weights over each phase's normalised time, w̄_m = w_m / T_k (so ∫ dt = Σ T_k w̄_m)."""
+        return self.weights_s / self.nominal_duration_s
+
+    def foot(self, i: int, cols: np.ndarray) -> Matrix:
+        """(2, n) where foot i (0-based) is, or is going, at the points `cols` [m]."""
+        if self.feet is not None:
+            return self.feet[2 * i:2 * i + 2, cols.tolist()]
+        return ca.DM(self.footholds[cols, i].T)
 
     @property
     def tau(self) -> Matrix:

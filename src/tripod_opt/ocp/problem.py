@@ -59,6 +59,7 @@ from tripod_opt.ocp.ipopt import (
 from tripod_opt.ocp.lifted import N_U, N_Z, Lift, LiftedNlp, nlp_functions
 from tripod_opt.ocp.points import Points, TrunkEnds
 from tripod_opt.ocp.result import SUCCESS, Iteration, OcpResult
+from tripod_opt.ocp.schedule import TIMING_ROWS, Schedule
 from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
@@ -114,12 +115,14 @@ class GaitOcp:
                              if is_enabled(cfg, f) and f.name not in self.screened)
         self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
         self.free_trunk = cfg.ocp.trunk.mode == "free"
+        self.schedule = Schedule.from_config(cfg, gait)  # durations and footholds, when they are variables
         self.grid = self.transcription.points(gait)
         self.guess = self._initial_guess(start)
         stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
         self.channels = self._add_channels(variables)
-        stage(f"{len(self.channels)} channels")
+        self.schedule.add_variables(variables.add)
+        stage(f"{len(self.channels)} channels" + (" and the schedule's variables" if self.schedule.free else ""))
         self.points = self._add_auxiliaries(variables, self._add_points(variables))
         stage("the motion and the forces at the points")
         self.blocks = self._add_constraints(variables, rows)
@@ -139,7 +142,18 @@ class GaitOcp:
     # --- step 0: the warm start ------------------------------------------------------------
 
     def _channel_specs(self) -> dict[ChannelId, ChannelSpec]:
+        """The channels and their grids: in physical time, the trunk over the cycle and each swing over its phase;
+        with free timing (`schedule.py`) each phase's trunk and swing on the phase's normalised time."""
         specs = {}
+        if self.schedule.free_timing:
+            unit = self.transcription.unit_grid()
+            for phase in self.gait.phases:
+                timing = {"start_s": phase.start_s, "duration_s": phase.duration_s}
+                specs[ChannelId(phase.index, trunk=True)] = ChannelSpec(unit, slice(0, BASE_DOF), False, **timing)
+                if phase.is_swing:
+                    cid = ChannelId(phase.index)
+                    specs[cid] = ChannelSpec(unit, cid.rows(self.gait), True, **timing)
+            return specs
         if self.free_trunk:
             specs[ChannelId()] = ChannelSpec(self.transcription.trunk_grid(self.gait), slice(0, BASE_DOF), False)
         for phase in self.gait.swing_phases:
@@ -165,9 +179,11 @@ class GaitOcp:
         if boxes is None:
             boxes = [box for family in self.enabled for box in family.boxes()]
         for box in boxes:
+            if self.schedule.free_timing and any(ref is not None for ref in box.reference):
+                continue  # its reference moves with the nodes' times: rows at every point (`node_variable_mask`)
             for k, coord in enumerate(box.coords):
                 if spec.rows.start <= coord < spec.rows.stop:
-                    lo, hi = box.bounds_at(nodes, k)
+                    lo, hi = box.bounds_at(spec.times(nodes), k)
                     bounds[box.quantity][0][coord - spec.rows.start] = lo
                     bounds[box.quantity][1][coord - spec.rows.start] = hi
                     present.add(box.quantity)
@@ -201,6 +217,10 @@ class GaitOcp:
             return self.channels[ChannelId()].at(times)
         return tuple(ca.DM(x.T) for x in self.gait.paper_trunk_path(times))
 
+    def _fractions(self, phase: Phase, cols: np.ndarray) -> np.ndarray:
+        """The points' normalised times s ∈ [0, 1] in their phase."""
+        return np.clip((self.grid.t[cols] - phase.start_s) / phase.duration_s, 0.0, 1.0)
+
     def _free_parts(self, variables: Variables) -> list[list]:
         """Per phase, the free parts of the motion at its points as expressions of x: [trunk pose, rate,
         acceleration (3, m) each; swing q, v, a (2, m) each, zeros in a transfer phase; forces (6, m) [N],
@@ -210,7 +230,11 @@ class GaitOcp:
         for phase in self.gait.phases:
             cols = self.grid.cols(phase.index)
             times, m = self.grid.t[cols], cols.size
-            trunk = list(self._trunk_at(times))
+            if self.schedule.free_timing:  # channels on the phase's normalised time: Q, Q', Q''
+                times = self._fractions(phase, cols)
+                trunk = list(self.channels[ChannelId(phase.index, trunk=True)].at(times))
+            else:
+                trunk = list(self._trunk_at(times))
             swing = list(self.channels[ChannelId(phase.index)].at(times)) if phase.is_swing else [ca.DM.zeros(2, m)] * 3
             feet = []
             for i in range(3):
@@ -220,7 +244,8 @@ class GaitOcp:
                 init = self.guess.forces[cols, i, :].T / weight
                 lam = variables.add(f"force_phase{phase.index}_foot{i + 1}", (2, m), -np.inf, np.inf, init)
                 feet.append(weight * lam)
-            parts.append([*trunk, *swing, ca.vertcat(*feet)])
+            extras = [self.schedule.extras(phase, self._fractions(phase, cols))] if self.schedule.free else []
+            parts.append([*trunk, *swing, ca.vertcat(*feet), *extras])
         return parts
 
     @staticmethod
@@ -233,13 +258,21 @@ class GaitOcp:
         """(z, feet) ↦ u at one point: z (21: trunk pose, rate, acceleration; swing q, v, a; forces), feet (6: the
         three footholds' x, y; the swing foot's unused) → u (33: q, v, a, f). The footholds are an input, so one
         function serves every phase that swings the same leg, in every config of the same robot and posture."""
-        z, feet = ca.SX.sym("z", N_Z), ca.SX.sym("feet", 6)
-        trunk = tuple(ca.vertsplit(z[k:k + 3]) for k in (0, 3, 6))
-        swing = tuple(ca.vertsplit(z[k:k + 2]) for k in (9, 11, 13)) if phase.is_swing else None
+        free = self.schedule
+        z, feet = ca.SX.sym("z", N_Z + free.extra_rows), ca.SX.sym("feet", 6)
+        extras = z[N_Z:]
+        # free timing: the channels hold derivatives in the phase's normalised time, d/dt = (1/T) d/ds
+        rate = 1.0 / extras[0] if free.free_timing else 1.0
+        scale = (1.0, rate, rate * rate)
+        trunk = tuple(ca.vertsplit(z[k:k + 3] * c) for k, c in zip((0, 3, 6), scale))
+        swing = tuple(ca.vertsplit(z[k:k + 2] * c) for k, c in zip((9, 11, 13), scale)) if phase.is_swing else None
+        # free footholds: the feet are variables, their rows of z (passed on into u); else the input
+        used = extras[len(TIMING_ROWS) * free.free_timing:] if free.free_feet else feet
         q, v, a = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch, trunk, swing,
-                                 footholds_m=[(feet[2 * i], feet[2 * i + 1]) for i in range(3)])
-        u = ca.vertcat(*q, *v, *a, self._stance_forces(phase, z[15:21]))
-        return ca.Function(f"u_swing{phase.swing_leg}", [z, feet], [u])
+                                 footholds_m=[(used[2 * i], used[2 * i + 1]) for i in range(3)])
+        u = ca.vertcat(*q, *v, *a, self._stance_forces(phase, z[15:21]), extras)
+        mode = "_timed" * free.free_timing + "_placed" * free.free_feet
+        return ca.Function(f"u_swing{phase.swing_leg}{mode}", [z, feet], [u])
 
     def _assemble(self, parts: list[list]) -> tuple:
         """(q, v, a, forces), each (·, M), from the free parts of every phase (stance legs by IK)."""
@@ -260,8 +293,8 @@ class GaitOcp:
             # the lifted route: the rows see free symbols U = (q, v, a, f) and T = τ_full at every point;
             # `lifted.py` evaluates z = B x + b, U = A(z) (the assembly, phase by phase) and T = τ_full(U)
             # and chains the derivatives
-            zexpr = ca.vertcat(*[ca.hcat([ph[k] for ph in parts]) for k in range(7)])
-            u_sym = self.sym.sym("U", N_U, m_total)
+            zexpr = ca.vertcat(*[ca.hcat([ph[k] for ph in parts]) for k in range(len(parts[0]))])
+            u_sym = self.sym.sym("U", N_U + self.schedule.extra_rows, m_total)
             q, v, a = u_sym[0:9, :], u_sym[9:18, :], u_sym[18:27, :]
             forces = ca.hcat([self._stance_forces(phase, u_sym[27:33, self.grid.cols(phase.index)])
                               for phase in self.gait.phases])
@@ -285,7 +318,21 @@ class GaitOcp:
             swing_leg=np.array([self.gait.phases[p].swing_leg for p in phase_of]),
             footholds=np.stack([self.gait.phases[p].footholds_end_m for p in phase_of]),
             q=q, v=v, a=a, tau_full=tau_full, forces=forces, ends=ends,
+            weights_s=self.grid.weights, cycle_s=self.gait.cycle_s,
+            nominal_duration_s=np.array([self.gait.phases[p].duration_s for p in phase_of]),
+            **self._schedule_rows(u_sym if self.lifted else None),
         )
+
+    def _schedule_rows(self, u_sym) -> dict:
+        """The free schedule's rows of U as `Points` fields: time, cycle and duration, the feet."""
+        out: dict = {}
+        row = N_U
+        if self.schedule.free_timing:
+            out.update(duration=u_sym[row, :], time=u_sym[row + 1, :], cycle=u_sym[row + 2, :])
+            row += len(TIMING_ROWS)
+        if self.schedule.free_feet:
+            out["feet"] = u_sym[row:row + 6, :]
+        return out
 
     def _add_auxiliaries(self, variables: Variables, pts: Points) -> Points:
         """The per-point variables the enabled families declare (`ConstraintFamily.auxiliaries`), as `pts.aux`."""
@@ -305,8 +352,12 @@ class GaitOcp:
         """(M, 9) bool: the coordinate is a channel's node variable at the point (its bound is a simple bound)."""
         mask = np.zeros((self.grid.size, 9), dtype=bool)
         for cid, ch in self.channels.items():
-            in_span = np.ones(self.grid.size, bool) if cid.is_trunk else self.grid.phase == cid.phase
+            in_span = np.ones(self.grid.size, bool) if cid.phase is None else self.grid.phase == cid.phase
             mask[np.ix_(in_span & self.grid.on_node, np.arange(ch.rows.start, ch.rows.stop))] = True
+        if self.schedule.free_timing:  # a box whose reference moves with time has no simple bounds (`_channel_bounds`)
+            for box in (box for family in self.enabled for box in family.boxes()):
+                if any(ref is not None for ref in box.reference):
+                    mask[:, list(box.coords)] = False
         return mask
 
     # --- step 3: constraints ---------------------------------------------------------------
@@ -316,6 +367,7 @@ class GaitOcp:
             for d in ch.grid.continuity():
                 n = d.shape[1] * ch.scale.size
                 rows.add(ca.vec(ch.sym @ sparse_dm(d)), np.zeros(n), np.zeros(n))
+        self._add_schedule_rows(rows)
         skip = self.node_variable_mask()
         blocks = []
         self.block_rows: list[slice | None] = []  # where each block's rows are in g (None: relaxed rows)
@@ -332,15 +384,29 @@ class GaitOcp:
                     self.relaxation.relax(block, row, lo, hi, variables, rows)
         return blocks
 
+    def _add_schedule_rows(self, rows: Rows) -> None:
+        """With free timing: the trunk's physical pose, rate and acceleration continuous across each phase switch
+        (the phases' channels run on their own normalised times; their rates meet through u), and the cycle's
+        sum (`schedule.py`)."""
+        if not self.schedule.free_timing:
+            return
+        u, scale = self.lift.u, np.concatenate([TRUNK_SCALE] * 3)
+        for phase in self.gait.phases[:-1]:
+            last, first = self.grid.cols(phase.index)[-1], self.grid.cols(phase.index + 1)[0]
+            trunk = np.r_[0:3, 9:12, 18:21]  # pose, rate, acceleration in u
+            rows.add((u[trunk.tolist(), last] - u[trunk.tolist(), first]) / ca.DM(scale), np.zeros(9), np.zeros(9))
+        for expr, lo, hi in self.schedule.rows():
+            rows.add(expr, lo, hi)
+
     # --- step 4: objective -----------------------------------------------------------------
 
     def _add_objective(self, variables: Variables, rows: Rows) -> ca.MX:
         weights = self.cfg.ocp.weights
         extra = CostRows()
         self.terms: dict[str, ca.MX] = {}
-        for term in cost_terms(self.robot.tau_max):
+        for term in cost_terms(self.robot.tau_max, self.gait.stride_m):
             if getattr(weights, term.name) > 0:
-                self.terms[term.name] = term.build(self.points, self.grid.weights, variables.add, extra)
+                self.terms[term.name] = term.build(self.points, self.points.quadrature(), variables.add, extra)
         for expr, lo, hi in zip(extra.expr, extra.lower, extra.upper):
             rows.add(expr, lo, hi)
         self._cost_starts = list(extra.starts)
@@ -604,27 +670,46 @@ class GaitOcp:
         """Physical (nz, n_cols) matrix of every channel at the decision vector x."""
         return dict(zip(self.channels, self.values(x, [ch.phys for ch in self.channels.values()])))
 
+    def chosen_gait(self, x: np.ndarray) -> Gait:
+        """The schedule of the solution x: the gait itself, or with free timing and footholds their values at x."""
+        if not self.schedule.free:
+            return self.gait
+        return self.schedule.chosen(lambda expr: self.values(x, expr)[0])
+
     def trajectory(self, x: np.ndarray, t: np.ndarray) -> Trajectory:
-        """The motion at times t, interpolated exactly as the transcription defines it."""
+        """The motion at times t (of the solution's schedule, `chosen_gait`), interpolated exactly as the
+        transcription defines it."""
         t = np.asarray(t, float)
         values = self.channel_values(x)
-        phase_idx, swing, footholds = phase_labels(self.gait, t)
-        if self.free_trunk:
+        gait = self.chosen_gait(x)
+        phase_idx, swing, footholds = phase_labels(gait, t)
+        if self.schedule.free_timing:
+            trunk = None
+        elif self.free_trunk:
             coeffs = self.channels[ChannelId()].grid.coefficients(t)
             trunk = [values[ChannelId()] @ c for c in coeffs]  # (3, K) each
         else:
             trunk = [x.T for x in self.gait.paper_trunk_path(t)]
         q, v, a = (np.zeros((t.size, 9)) for _ in range(3))
-        for phase in self.gait.phases:
+        for phase in gait.phases:
             rows = np.flatnonzero(phase_idx == phase.index)
             if rows.size == 0:
                 continue
+            at, scale = t[rows], (1.0, 1.0, 1.0)
+            if self.schedule.free_timing:  # the phase's normalised time, and d/dt = (1/T) d/ds
+                at = np.clip((t[rows] - phase.start_s) / phase.duration_s, 0.0, 1.0)
+                scale = (1.0, 1.0 / phase.duration_s, phase.duration_s**-2)
+                cid = ChannelId(phase.index, trunk=True)
+                part = tuple(c * (values[cid] @ m) for c, m in zip(scale, self.channels[cid].grid.coefficients(at)))
+            else:
+                part = tuple(x[:, rows] for x in trunk)
             swing_part = None
             if phase.is_swing:
                 cid = ChannelId(phase.index)
-                swing_part = tuple(tuple(values[cid] @ c) for c in self.channels[cid].grid.coefficients(t[rows]))
-            parts = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch,
-                                   tuple(tuple(x[:, rows]) for x in trunk), swing_part)
-            for out, part in zip((q, v, a), parts):
-                out[rows] = stack_rows(part, rows.size)
+                swing_part = tuple(tuple(c * (values[cid] @ m))
+                                   for c, m in zip(scale, self.channels[cid].grid.coefficients(at)))
+            parts = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch, tuple(tuple(x) for x in part),
+                                   swing_part)
+            for out, part_rows in zip((q, v, a), parts):
+                out[rows] = stack_rows(part_rows, rows.size)
         return Trajectory(t=t, q=q, v=v, a=a, phase=phase_idx, swing_leg=swing, footholds=footholds)

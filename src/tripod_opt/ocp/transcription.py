@@ -262,6 +262,10 @@ class Transcription:
         """The trunk's grid: every phase's nodes, switch times once."""
         return ChannelGrid(self.scheme, np.unique(np.concatenate([self.node_times(p) for p in gait.phases])))
 
+    def unit_grid(self) -> ChannelGrid:
+        """A phase's grid in its normalised time s ∈ [0, 1] (free timing: t = t_k + s T_k)."""
+        return ChannelGrid(self.scheme, np.linspace(0.0, 1.0, self.nodes_per_phase + 1))
+
     def phase_grid(self, phase: Phase) -> ChannelGrid:
         return ChannelGrid(self.scheme, self.node_times(phase))
 

@@ -28,11 +28,22 @@ LEFT_S = 1e-9  # a left-sided sample is taken this much before the switch
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    """What the guess needs to know of a channel: its grid, which coordinates it holds, its last phase."""
+    """What the guess needs to know of a channel: its grid, which coordinates it holds, its last phase, and, for
+    a grid in a phase's normalised time s (free timing), the phase's start and duration: t = start + s T, and
+    the channel holds Q' = T v and Q'' = T² a."""
 
     grid: ChannelGrid
     rows: slice  # rows of the 9-vector
     ends_at_touch_down: bool  # a swing channel: its last node is the swing leg's own touch-down
+    start_s: float = 0.0
+    duration_s: float | None = None  # None: the grid is in physical time
+
+    def times(self, knots: np.ndarray) -> np.ndarray:
+        return knots if self.duration_s is None else self.start_s + knots * self.duration_s
+
+    def scales(self) -> tuple[float, float]:
+        """The factors from physical (v, a) to the channel's own: 1 in physical time, (T, T²) in normalised."""
+        return (1.0, 1.0) if self.duration_s is None else (self.duration_s, self.duration_s**2)
 
 
 @dataclass(frozen=True)
@@ -64,15 +75,16 @@ def from_motion(robot: Robot, gait: Gait, sample: Motion, channels: Mapping[obje
 
     values = {}
     for cid, spec in channels.items():
-        nodes, inner = spec.grid.knot_times()
+        nodes, inner = (spec.times(k) for k in spec.grid.knot_times())
         at_nodes = motion(nodes)
         if spec.ends_at_touch_down:
             end = motion(nodes[-1:], left=True)
             for name in ("q", "v", "a"):
                 getattr(at_nodes, name)[-1] = getattr(end, name)[0]
         a_inner = motion(inner).a[:, spec.rows].T if inner.size else np.zeros((spec.rows.stop - spec.rows.start, 0))
-        values[cid] = spec.grid.from_knots(at_nodes.q[:, spec.rows].T, at_nodes.v[:, spec.rows].T,
-                                           at_nodes.a[:, spec.rows].T, a_inner)
+        sv, sa = spec.scales()
+        values[cid] = spec.grid.from_knots(at_nodes.q[:, spec.rows].T, sv * at_nodes.v[:, spec.rows].T,
+                                           sa * at_nodes.a[:, spec.rows].T, sa * a_inner)
     forces = np.zeros((points.size, 3, 2))
     for phase in gait.phases:
         cols = points.cols(phase.index)

@@ -8,12 +8,15 @@ the elastic problem (`checks.diagnose`) decides what the user is told. Both rule
 iteration reports — the objective (scaled: 1 at the initial guess) and the largest row violation (scaled
 rows, as IPOPT sees them):
 
-- **stalled**: no iterate of the last `window` iterations came within `STALL_VIOLATION` of feasibility.
+- **stalled**: no iterate of the last `window` iterations came within `STALL_VIOLATION` of feasibility, and none
+  had an objective below the start's: IPOPT keeps paying objective for feasibility and does not get it.
   Measured on the 31 feasible and infeasible cases of `benchmarks/robustness.py` (every objective, grids of
   4 to 16 nodes, from the baseline): every feasible solve had a row violation below 1e-2 within 17 iterations
   and never spent 50 iterations in a row above 1.5e-3 afterwards, while the three infeasible ones never once
-  came below 2.6e-2. A window of 50 stops those at iteration 49 (a window of 40 would also have stopped a
-  feasible 3-2-1 leg order at iteration 66).
+  came below 2.6e-2 and their objective rose to 2–13 times the start's. A window of 50 stops those at iteration
+  50 (a window of 40 would also have stopped a feasible 3-2-1 leg order at iteration 66). The objective's part
+  keeps the free-schedule problems going (`schedule.py`: durations and footholds free), whose violation spends
+  50–80 iterations above 1e-2 while their objective falls to a fifth of the start's.
 - **diverged**: the objective or the violation above `factor` times its value at the start (floored at 1), or
   not finite. The feasible solves never went above 63 times the start's objective or 7 times its violation;
   once a solve blows up it passes 1e4 within a few iterations (830 to 1.5e6 in 25).
@@ -48,8 +51,9 @@ class Watchdog:
     def __init__(self, rule: WatchdogRule):
         self.rule = rule
         self.reason = ""  # "stalled", "diverged" or "" (not tripped)
-        self._recent: deque[float] = deque(maxlen=max(rule.window, 1))
+        self._recent: deque[tuple[float, float]] = deque(maxlen=max(rule.window, 1))  # (objective, violation)
         self._start: tuple[float, float] | None = None
+        self._first_objective = math.nan
 
     def __call__(self, objective: float, violation: float) -> bool:
         """Record one iteration; True when the solve should stop."""
@@ -57,12 +61,14 @@ class Watchdog:
             return True
         if self._start is None:
             self._start = (max(abs(objective), 1.0), max(violation, 1.0))
+            self._first_objective = objective
         if self.rule.factor > 0 and (not (math.isfinite(objective) and math.isfinite(violation))
                                      or objective > self.rule.factor * self._start[0]
                                      or violation > self.rule.factor * self._start[1]):
             self.reason = "diverged"
-        self._recent.append(violation)
+        self._recent.append((objective, violation))
         if (self.rule.window > 0 and len(self._recent) == self.rule.window
-                and min(self._recent) > STALL_VIOLATION):
+                and min(v for _, v in self._recent) > STALL_VIOLATION
+                and min(f for f, _ in self._recent) > self._first_objective):
             self.reason = self.reason or "stalled"
         return bool(self.reason)
