@@ -64,6 +64,7 @@ from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.motion.trajectory import retimed, sample_times
 from tripod_opt.ocp.cache import problem_for
+from tripod_opt.ocp.chosen import fix_schedule
 from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp
@@ -163,8 +164,9 @@ class OptimalRun:
     diagnosis: Diagnosis | None  # only when the elastic problem found the OCP infeasible
     result: OcpResult | None = None  # the solver's result: x and multipliers, a warm start for a neighbour
     limits_broken: bool = False  # the optimum breaks a configured limit on the fine or the output grid
-    feasible: Motion | None = None  # no optimum, but a feasible point (the elastic decision): written as a start
+    feasible: Callable | None = None  # no optimum, but a feasible point: dt ↦ its Trajectory, written as a start
     motion: Callable | None = None  # t ↦ Trajectory as the transcription defines it (`GaitOcp.trajectory`)
+    gait: Gait | None = None  # the optimum's schedule: the experiment's, or the one it chose (free timing, footholds)
 
     @property
     def solved(self) -> bool:
@@ -389,6 +391,14 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         entry["recovery"] = settled.record
     if not result.success:
         return _unsolved(settled, entry, log, folder)
+    if ocp.schedule.free:  # the rest of the run is about the motion on the schedule the optimum chose
+        fixed = fix_schedule(prep.robot, cfg, ocp, result, log, iteration_lines(log))
+        entry["schedule"] = fixed.record()
+        again = settle(prep.robot, fixed.gait, fixed.cfg, fixed.ocp, fixed.result, log, iteration_lines(log))
+        if not again.result.success:
+            return _unsolved(again, entry, log, folder)
+        prep, cfg, ocp, result = dataclasses.replace(prep, gait=fixed.gait), fixed.cfg, again.ocp, again.result
+        entry.update(cost_terms=result.cost_terms, constraint_point_violation=result.worst_violation)
     log(f"verifying on a grid 10x finer than the collocation grid, and the limits on the output grid too "
         f"({cfg.output.dt_s:g} s)")
     verification = verify_limits(ocp, result.x, cfg.output.dt_s, refine=10)
@@ -415,13 +425,13 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     broken = bool(verification.broken)
     motion = functools.partial(ocp.trajectory, result.x)
     if not cfg.output.simulate:
-        return OptimalRun(entry, analysis, None, None, result, broken, motion=motion)
+        return OptimalRun(entry, analysis, None, None, result, broken, motion=motion, gait=prep.gait)
     dt = cfg.output.simulation_dt_s
     log(f"forward simulation of the optimal torques (RK4, {dt * 1e3:g} ms): open loop, and restarted every 0.1 s")
     open_loop, restarted = simulate_gaits(prep.robot, prep.gait, motion, dt_s=dt, restarts=(None, 0.1))
     entry["forward_simulation"] = {"open_loop": simulation_summary(open_loop),
                                    "restart_every_0.1s": simulation_summary(restarted)}
-    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken, motion=motion)
+    return OptimalRun(entry, analysis, (open_loop, restarted), None, result, broken, motion=motion, gait=prep.gait)
 
 
 def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
@@ -446,11 +456,11 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
             optimal = run_optimal(cfg, prep, log, ipopt_log=out / "ipopt.log", folder=final)
             summary["gaits"]["optimal"] = optimal.entry
             if optimal.analysis is not None:
-                runs["optimal"] = (prep.gait, optimal.analysis)
+                runs["optimal"] = (optimal.gait, optimal.analysis)
             else:
                 status = EXIT_UNSOLVED
             if optimal.feasible is not None:  # the next run may start from it (`ocp.start = "file"`)
-                feasible = optimal.feasible(sample_times(prep.gait, cfg.output.dt_s))
+                feasible = optimal.feasible(cfg.output.dt_s)
                 write_trajectory(out / START_FILE, analyse_gait(prep.robot, "feasible point", feasible))
             if optimal.limits_broken:
                 status = EXIT_LIMIT_BROKEN

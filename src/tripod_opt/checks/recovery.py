@@ -25,14 +25,15 @@ from tripod_opt.checks.diagnose import Decision, decide
 from tripod_opt.config import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
+from tripod_opt.motion.trajectory import Trajectory, retimed, sample_times
 from tripod_opt.ocp import continuation
 from tripod_opt.ocp.continuation import Continued
 from tripod_opt.ocp.problem import GaitOcp
 from tripod_opt.ocp.result import Iteration, OcpResult
-from tripod_opt.ocp.warmstart import Motion
 
 FEASIBLE_START = "feasible point of the elastic problem"
 START_FILE = "start_optimal.npz"  # the feasible point of an unsolved run, in the results folder
+RETIME_DT_S = 1e-3  # a feasible point on another schedule is sampled this finely and read phase by phase
 
 CAPS = {"Maximum_Iterations_Exceeded": "its iteration limit (max_iter = {max_iter})",
         "Maximum_CpuTime_Exceeded": "its CPU time limit (max_cpu_time)",
@@ -51,12 +52,13 @@ class Settled:
     continued: Continued | None = None
 
     @property
-    def feasible_motion(self) -> Motion | None:
-        """The feasible point the decision found, as a motion, when there is no optimum."""
+    def feasible_motion(self) -> Callable[[float], Trajectory] | None:
+        """The feasible point the decision found, when there is no optimum: dt ↦ its motion sampled every dt on its
+        own schedule (with free timing, the one it chose)."""
         if self.result.success or self.decision is None or self.decision.point is None:
             return None
         point_ocp, x = self.decision.point
-        return functools.partial(point_ocp.trajectory, x)
+        return lambda dt: point_ocp.trajectory(x, sample_times(point_ocp.chosen_gait(x), dt))
 
 
 def _first(result: OcpResult) -> dict:
@@ -80,8 +82,10 @@ def settle(robot: Robot, gait: Gait, cfg: Config, ocp: GaitOcp, result: OcpResul
     point_ocp, x = decision.point
     log(f"the problem is feasible: solving it once more, from the {decision.source}")
     started = time.perf_counter()
-    again_ocp = GaitOcp(robot, gait, cfg, start=(FEASIBLE_START, functools.partial(point_ocp.trajectory, x)),
-                        progress=log)
+    motion = functools.partial(point_ocp.trajectory, x)
+    if point_ocp.schedule.free_timing:  # the point runs on the schedule it chose: read it phase by phase
+        motion = retimed(motion(sample_times(point_ocp.chosen_gait(x), RETIME_DT_S)), gait)
+    again_ocp = GaitOcp(robot, gait, cfg, start=(FEASIBLE_START, motion), progress=log)
     again = again_ocp.solve(progress=progress)
     record["retry"] = {"from": decision.source, **_first(again), "seconds": time.perf_counter() - started}
     log(f"from the feasible point: {again.status} after {again.iterations} iterations")

@@ -32,6 +32,35 @@ def servo_sentence(name: str, servo: dict) -> str:
             f"{servo['required_stall_Nm'] * 1e3:.1f} mN·m (same no-load speed) would do.")
 
 
+def schedule_lines(schedule: dict) -> list[str]:
+    """The schedule the optimiser chose (free timing, free footholds) beside the configured one, and the bounds it
+    sits on."""
+    active = schedule["active_bounds"]
+    lines = ["Schedule chosen by the optimiser (durations free: "
+             f"{'yes' if schedule['free_timing'] else 'no'}, footholds free: "
+             f"{'yes' if schedule['free_footholds'] else 'no'}); the free problem "
+             f"{schedule['free_solve']['status']} in {schedule['free_solve']['iterations']} iterations "
+             f"({schedule['free_solve']['solve_time_s']:.2f} s), then the chosen schedule fixed in "
+             f"{schedule['fixed_solve']['iterations']}:", "",
+             "| phase | swing leg | configured (s) | chosen (s) | bound reached |",
+             "| ---: | ---: | ---: | ---: | --- |"]
+    durations = active.get("durations", [""] * len(schedule["chosen_durations_s"]))
+    for k, (leg, nominal, chosen, bound) in enumerate(zip(schedule["swing_legs"], schedule["nominal_durations_s"],
+                                                          schedule["chosen_durations_s"], durations)):
+        lines.append(f"| {k} | {leg or 'transfer'} | {nominal:.3f} | {chosen:.3f} | {bound or '—'} |")
+    cycle = active.get("cycle", "")
+    lines.append(f"| cycle | | {schedule['nominal_cycle_s']:.3f} | {schedule['chosen_cycle_s']:.3f} | "
+                 f"{cycle or '—'} |")
+    lines += ["", "| foot | configured (x, y) mm | chosen (x, y) mm | bound reached (x, y) |",
+              "| ---: | --- | --- | --- |"]
+    feet = active.get("footholds", [["", ""]] * 3)
+    for i, (nominal, chosen, bound) in enumerate(zip(schedule["nominal_footholds_m"], schedule["chosen_footholds_m"],
+                                                     feet)):
+        lines.append(f"| {i + 1} | ({nominal[0] * 1e3:.1f}, {nominal[1] * 1e3:.1f}) | ({chosen[0] * 1e3:.2f}, "
+                     f"{chosen[1] * 1e3:.2f}) | {', '.join(b or '—' for b in bound)} |")
+    return lines
+
+
 def limits_lines(name: str, limits: dict) -> list[str]:
     """The configured limits of a gait on the fine and the output grid: reached against required, held or not."""
     verdict = ("every configured limit holds" if limits["held"]
@@ -99,6 +128,8 @@ def report_markdown(summary: dict) -> str:
             lines += [f"- {k}: {v:.6g} (weight {g['weights'][k]:g})" for k, v in g["cost_terms"].items()]
         if g.get("cost_terms"):
             lines += ["", starts_sentence(g.get("starts"), g["solver"].get("start", "?"))]
+        if g.get("schedule"):
+            lines += ["", *schedule_lines(g["schedule"])]
         if g.get("servo"):
             lines += ["", servo_sentence(name, g["servo"])]
         if g.get("verification"):
