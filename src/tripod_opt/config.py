@@ -705,7 +705,9 @@ def _validate_schedule(cfg: Config) -> None:
     table = "ocp.timing.free" if t.free else "ocp.footholds.free"
     _require(o.trunk.mode == "free", table, 'needs ocp.trunk.mode = "free": on the paper\'s line the trunk\'s speed '
              "is the stride over the configured cycle")
-    _require(o.route != "reference", "ocp.route", 'free timing and footholds need the "lifted" or "fatrop" route')
+    _require(o.route == "lifted", "ocp.route", 'free timing and footholds need the "lifted" route: the reference '
+             "route would differentiate 1/T_k through the bridge, and fatrop's stage layout is the trunk's one grid "
+             "over the cycle, which free timing splits into one per phase, with durations and feet every stage reads")
     _require(not (f.free and o.constraints.grip), "ocp.footholds.free",
              "not with the grip family: its out-of-plane rows multiply the footholds by the feet's normal forces, "
              "which the lifted route's exact Hessian does not cover; fix the footholds or switch grip off")

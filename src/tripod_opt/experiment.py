@@ -62,6 +62,7 @@ from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
 from tripod_opt.motion.gait import Gait, build_gait
+from tripod_opt.motion.reachable import TrunkBox, reachable_poses, trunk_path
 from tripod_opt.motion.trajectory import retimed, sample_times
 from tripod_opt.ocp.cache import problem_for
 from tripod_opt.ocp.chosen import fix_schedule
@@ -76,6 +77,7 @@ from tripod_opt.outputs.results import read_trajectory, staged_folder, write_jso
 from tripod_opt.outputs.servo_commands import check_baseline, write_commands
 
 EXIT_OK, EXIT_UNSOLVED, EXIT_BAD_INPUT, EXIT_LIMIT_BROKEN = 0, 1, 2, 4
+REACH_START = "baseline scheme on a reachable trunk path"
 EXIT_INFEASIBLE = EXIT_UNSOLVED  # the older name: every run without an optimum, diagnosed or not
 EXIT_INTERRUPTED = 130  # the shell's status for a command ended by SIGINT
 
@@ -105,7 +107,9 @@ class Prepared:
     robot: Robot
     gait: Gait  # the experiment's schedule (the optimum's)
     baseline_gait: Gait  # the baseline's schedule
-    start: tuple[str, Motion] | None = None  # `ocp.start = "file"`: the motion of `ocp.start_file`
+    start: tuple[str, Motion] | None = None  # the OCP's start when not the baseline: `ocp.start_file`, a reach path
+    notes: tuple[str, ...] = ()  # what the checks changed, for the log and summary.json
+    baseline_skipped: str = ""  # why there is no baseline (it cannot exist; the trunk is free), or ""
 
 
 def baseline_gait_config(cfg: Config) -> GaitConfig:
@@ -117,20 +121,55 @@ def baseline_gait_config(cfg: Config) -> GaitConfig:
     return dataclasses.replace(cfg.gait, phases=tuple(PhaseConfig(leg, third) for leg in order))
 
 
+def _unreachable(exc: UnreachableError) -> ConfigError:
+    # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
+    return ConfigError(f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m", str(exc))
+
+
 def prepare(cfg: Config) -> Prepared:
-    """Load the robot and check every foothold is reachable; raises ConfigError naming the field."""
+    """Load the robot and check every foothold is reachable; raises ConfigError naming the field.
+
+    On the paper's trunk line, unless the trunk is free (and an optimum asked for): then a foothold the line
+    cannot reach is bad input only when no trunk pose within `ocp.trunk`'s bounds reaches it at some switch
+    (`motion.reachable`); the OCP then starts from the baseline's scheme along a trunk path through reachable
+    poses, and a baseline that cannot exist is skipped, with the reason in the run's record."""
     robot = load_robot(cfg.urdf_path() or DEFAULT_URDF, cfg.robot.armature_kgm2)
     gait = build_gait(cfg.gait)
     base_gait = build_gait(baseline_gait_config(cfg))
-    for g in (gait, base_gait):
-        try:
-            check_footholds(robot, g, cfg.robot.knee_branch)
-        except UnreachableError as exc:
-            # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
-            field = f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m"
-            raise ConfigError(field, str(exc)) from None
-    check_baseline(cfg.servo, base_gait, baseline_motion(cfg, robot, base_gait))  # the calibration holds it
-    return Prepared(robot, gait, base_gait, _start_file(cfg, gait) if cfg.ocp.start == "file" else None)
+    free = cfg.ocp.trunk.mode == "free" and "optimal" in cfg.experiment.gaits
+    start, notes, skipped = None, [], ""
+    try:
+        check_footholds(robot, gait, cfg.robot.knee_branch)
+    except UnreachableError as exc:
+        if not free:
+            raise _unreachable(exc) from None
+        start = _reachable_start(cfg, robot, gait)
+        notes.append(f"the paper's trunk line cannot hold this schedule ({exc}): the OCP starts from the baseline's "
+                     "scheme along a trunk path through reachable poses")
+    try:
+        check_footholds(robot, base_gait, cfg.robot.knee_branch)
+    except UnreachableError as exc:
+        if not free:
+            raise _unreachable(exc) from None
+        skipped = f"the paper's gait cannot exist on its schedule: {exc}"
+    if not skipped:
+        check_baseline(cfg.servo, base_gait, baseline_motion(cfg, robot, base_gait))  # the calibration holds it
+    if cfg.ocp.start == "file":
+        start = _start_file(cfg, gait)
+    return Prepared(robot, gait, base_gait, start, tuple(notes), skipped)
+
+
+def _reachable_start(cfg: Config, robot: Robot, gait: Gait) -> tuple[str, Motion]:
+    """The start along a trunk path through poses of the trunk box that reach every foot at each switch."""
+    tr = cfg.ocp.trunk
+    box = TrunkBox(tuple(tr.x_bounds_m), tuple(tr.y_offset_bounds_m), tuple(tr.yaw_bounds_rad))
+    try:
+        poses = reachable_poses(robot, gait, cfg.robot.knee_branch, box, cfg.ocp.timing.free)
+    except UnreachableError as exc:
+        raise _unreachable(exc) from None
+    path = trunk_path(gait, poses)
+    return REACH_START, lambda t: baseline_trajectory(robot, gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction,
+                                                      t=t, trunk=path, check=False)
 
 
 def _start_file(cfg: Config, gait: Gait) -> tuple[str, Motion]:
@@ -356,7 +395,7 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         coarse = _coarse_start(cfg, prep, log)
         if coarse.result.success:  # else the baseline, as without a coarse start
             start, near_optimum = (coarse.name, coarse.motion), True
-    elif first_start and cfg.ocp.start == "file":
+    elif first_start and prep.start is not None:  # `ocp.start = "file"`, or a start the baseline cannot give
         start = prep.start
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
         f"trunk {cfg.ocp.trunk.mode}, Hessian {cfg.ocp.hessian}")
@@ -444,7 +483,14 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         runs: dict[str, tuple[Gait, GaitAnalysis]] = {}
         summary: dict = {"experiment": cfg.experiment.name, "config": cfg.source, "gaits": {}}
         status = EXIT_OK
-        if "baseline" in cfg.experiment.gaits or "optimal" in cfg.experiment.gaits:
+        for note in prep.notes:
+            log(note)
+        if prep.notes:
+            summary["notes"] = list(prep.notes)
+        if prep.baseline_skipped:
+            log(f"no baseline: {prep.baseline_skipped}")
+            summary["gaits"]["baseline"] = {"skipped": prep.baseline_skipped}
+        elif "baseline" in cfg.experiment.gaits or "optimal" in cfg.experiment.gaits:
             log("baseline: LSPB swing, exact stance IK, straight trunk (the paper's scheme)")
             traj = baseline_trajectory(prep.robot, prep.baseline_gait, cfg.robot.knee_branch,
                                        cfg.baseline.blend_fraction, cfg.output.dt_s)

@@ -58,24 +58,28 @@ def check_footholds(robot: Robot, gait: Gait, knee_branch: Sequence[int]) -> Non
                 raise UnreachableError(f"{exc}, {where}", leg=exc.leg, time_s=t) from None
 
 
-def _swing(robot: Robot, gait: Gait, phase: Phase, t: np.ndarray, knee_branch: Sequence[int],
+def _swing(robot: Robot, trunk, phase: Phase, t: np.ndarray, knee_branch: Sequence[int],
            blend_fraction: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """LSPB of the swing leg's (hip, knee) between its IK at lift-off and at touch-down: three (K, 2) arrays."""
     i = phase.swing_leg - 1
     leg = robot.legs[i]
-    q0 = inverse_kinematics(leg, gait.paper_trunk(phase.start_s)[0], phase.footholds_start_m[i], knee_branch[i], i + 1)
-    qf = inverse_kinematics(leg, gait.paper_trunk(phase.end_s)[0], phase.footholds_end_m[i], knee_branch[i], i + 1)
+    ends = trunk(np.array([phase.start_s, phase.end_s]))[0]
+    q0 = inverse_kinematics(leg, ends[0], phase.footholds_start_m[i], knee_branch[i], i + 1)
+    qf = inverse_kinematics(leg, ends[1], phase.footholds_end_m[i], knee_branch[i], i + 1)
     return lspb(q0, qf, phase.duration_s, blend_fraction * phase.duration_s, t - phase.start_s)
 
 
 def baseline_trajectory(
     robot: Robot, gait: Gait, knee_branch: Sequence[int], blend_fraction: float = 0.25, dt_s: float = 0.01,
-    t: np.ndarray | None = None,
+    t: np.ndarray | None = None, trunk=None, check: bool = True,
 ) -> Trajectory:
-    """Sample the paper's gait at `t` (default: every `dt_s` over one cycle)."""
+    """Sample the paper's gait at `t` (default: every `dt_s` over one cycle). `trunk` (t ↦ (K, 3) pose, rate and
+    acceleration) replaces the paper's line: the same scheme along another trunk path (`reachable.trunk_path`);
+    `check` = False returns it even where a stance foot leaves its annulus (a start, not a gait)."""
     t = sample_times(gait, dt_s) if t is None else np.asarray(t, dtype=float)
+    trunk = trunk or gait.paper_trunk_path
     phase_idx, swing_leg, footholds = phase_labels(gait, t)
-    pose, rate, acc = gait.paper_trunk_path(t)
+    pose, rate, acc = trunk(t)
     q, v, a = (np.zeros((t.size, 9)) for _ in range(3))
     for phase in gait.phases:
         rows = np.flatnonzero(phase_idx == phase.index)
@@ -83,12 +87,13 @@ def baseline_trajectory(
             continue
         swing = None
         if phase.is_swing:
-            swing = tuple(tuple(part.T) for part in _swing(robot, gait, phase, t[rows], knee_branch, blend_fraction))
+            swing = tuple(tuple(part.T) for part in _swing(robot, trunk, phase, t[rows], knee_branch, blend_fraction))
         parts = assemble_phase(robot, phase, knee_branch, (pose[rows].T, rate[rows].T, acc[rows].T), swing)
         for out, part in zip((q, v, a), parts):
             out[rows] = stack_rows(part, rows.size)
     traj = Trajectory(t=t, q=q, v=v, a=a, phase=phase_idx, swing_leg=swing_leg, footholds=footholds)
-    _check_reach(robot, traj)
+    if check:
+        _check_reach(robot, traj)
     return traj
 
 

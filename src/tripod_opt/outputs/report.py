@@ -147,7 +147,10 @@ def report_markdown(summary: dict) -> str:
     grips = {name: g["grip"] for name, g in gaits.items() if g.get("grip")}
     if grips:
         lines += ["", grip_markdown(grips).rstrip("\n")]
-    if "baseline" in gaits and "optimal" in gaits and "tau_sq_integral_N2m2s" in gaits["optimal"]:
+    for name, g in gaits.items():
+        if g.get("skipped"):
+            lines += ["", f"No `{name}`: {g['skipped']}."]
+    if all("tau_sq_integral_N2m2s" in gaits.get(name, {}) for name in ("baseline", "optimal")):
         b, o = gaits["baseline"], gaits["optimal"]
         d_int = 100 * (o["tau_sq_integral_N2m2s"] / b["tau_sq_integral_N2m2s"] - 1)
         d_peak = 100 * (max(o["peak_abs_tau_Nm"]) / max(b["peak_abs_tau_Nm"]) - 1)
