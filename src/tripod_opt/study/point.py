@@ -112,7 +112,7 @@ def _gait_entries(cfg: Config, prep: Prepared, optimal: OptimalRun) -> dict:
     entries = {"baseline": gait_summary(prep.baseline_gait, baseline, None), "optimal": optimal.entry}
     runs = {"baseline": (prep.baseline_gait, baseline)}
     if optimal.analysis is not None:
-        runs["optimal"] = (prep.gait, optimal.analysis)
+        runs["optimal"] = (optimal.gait or prep.gait, optimal.analysis)  # the schedule it chose, when free
     for name, (gait, analysis) in runs.items():
         entries[name]["servo"] = servo_summary(spec, size_joints(spec, analysis))
         entries[name]["grip"] = grip_entry(prep.robot, gait, analysis, cfg.grip)[1]  # as summary.json's
@@ -141,7 +141,9 @@ def run_point(task: PointTask, parent: PointOutcome | WarmStart | None = None) -
         record["gaits"] = _gait_entries(cfg, prep, optimal)
         if optimal.solved:
             status = "solved"
-            own = warm_start_of(task.index, task.key, optimal.result, optimal.analysis.traj, prep.gait)
+            chosen = optimal.gait or prep.gait
+            record["cycle_s"] = chosen.cycle_s  # free timing may choose another cycle
+            own = warm_start_of(task.index, task.key, optimal.result, optimal.analysis.traj, chosen)
         else:
             status = "unsolved"
             record["message"] = optimal.message
