@@ -194,6 +194,60 @@ namespace
   }
 } // namespace
 
+namespace
+{
+  // One state of `rnea2_contact_forward` (its comment has the model): state p of the arrays, on `h` with `w`.
+  void contact_forward_point(const Handle & h, Worker & w, Eigen::Index p, const double * q, const double * v,
+                             const double * u, const double * stance, const double * targets, double omega,
+                             double zeta, double * acc, double * forces)
+  {
+    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
+    const int n_frames = static_cast<int>(h.frames.size());
+    pinocchio::Data & data = w.data;
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
+    const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
+    std::vector<int> pinned;
+    for (int i = 0; i < n_frames; ++i)
+      if (stance[p * n_frames + i] != 0.0)
+        pinned.push_back(i);
+    const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
+    Eigen::VectorXd rhs(nv + n);
+    pinocchio::crba(h.model, data, qp);
+    data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    kkt.topLeftCorner(nv, nv) = data.M;
+    rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
+    pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
+    pinocchio::computeJointJacobians(h.model, data, qp);
+    pinocchio::updateFramePlacements(h.model, data);
+    for (std::size_t k = 0; k < pinned.size(); ++k)
+    {
+      const int i = pinned[k];
+      const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
+      w.frame_jacobian.setZero();
+      pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
+      const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
+      kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
+      kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
+      const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
+        h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
+      const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
+                                - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
+      const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
+      rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
+    }
+    // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
+    Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
+    Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
+                                                 : Eigen::VectorXd::Constant(nv + n, std::nan(""));
+    Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
+    std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
+    for (std::size_t k = 0; k < pinned.size(); ++k)
+      for (int c = 0; c < 2; ++c)
+        forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
+  }
+} // namespace
+
 extern "C" {
 
 // The Pinocchio version the library was compiled against: native.py refuses it under another one, since
@@ -478,56 +532,46 @@ __attribute__((visibility("default"))) int rnea2_contact_forward(
   try
   {
     const Handle & h = *static_cast<const Handle *>(handle_ptr);
-    const Eigen::Index nq = h.model.nq, nv = h.model.nv;
-    const int n_frames = static_cast<int>(h.frames.size());
-    const double omega = gains[0], zeta = gains[1];
     parallel(h, m, threads, [&](Worker & w, int first, int last) {
-      pinocchio::Data & data = w.data;
-      const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nv);
       for (Eigen::Index p = first; p < last; ++p)
-      {
-        const ConstVec qp(q + p * nq, nq), vp(v + p * nv, nv);
-        std::vector<int> pinned;
-        for (int i = 0; i < n_frames; ++i)
-          if (stance[p * n_frames + i] != 0.0)
-            pinned.push_back(i);
-        const Eigen::Index n = 2 * static_cast<Eigen::Index>(pinned.size());
-        Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nv + n, nv + n);
-        Eigen::VectorXd rhs(nv + n);
-        pinocchio::crba(h.model, data, qp);
-        data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
-        kkt.topLeftCorner(nv, nv) = data.M;
-        rhs.head(nv) = ConstVec(u + p * nv, nv) - pinocchio::rnea(h.model, data, qp, vp, zero);
-        pinocchio::forwardKinematics(h.model, data, qp, vp, zero);
-        pinocchio::computeJointJacobians(h.model, data, qp);
-        pinocchio::updateFramePlacements(h.model, data);
-        for (std::size_t k = 0; k < pinned.size(); ++k)
-        {
-          const int i = pinned[k];
-          const pinocchio::FrameIndex frame = h.frames[static_cast<std::size_t>(i)];
-          w.frame_jacobian.setZero();
-          pinocchio::getFrameJacobian(h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED, w.frame_jacobian);
-          const Eigen::Index row = nv + 2 * static_cast<Eigen::Index>(k);
-          kkt.block(row, 0, 2, nv) = w.frame_jacobian.topRows(2);
-          kkt.block(0, row, nv, 2) = w.frame_jacobian.topRows(2).transpose();
-          const Eigen::Vector2d gamma = pinocchio::getFrameClassicalAcceleration(
-            h.model, data, frame, pinocchio::LOCAL_WORLD_ALIGNED).linear().head<2>();
-          const Eigen::Vector2d c = data.oMf[frame].translation().head<2>()
-                                    - Eigen::Vector2d(targets[(p * n_frames + i) * 2], targets[(p * n_frames + i) * 2 + 1]);
-          const Eigen::Vector2d c_dot = w.frame_jacobian.topRows(2) * vp;
-          rhs.segment(row, 2) = -gamma - 2.0 * zeta * omega * c_dot - omega * omega * c;
-        }
-        // a state that left the model's domain (a diverged simulation) gets NaN, and the others go on
-        Eigen::FullPivLU<Eigen::MatrixXd> lu(kkt);
-        Eigen::VectorXd solution = lu.isInvertible() ? Eigen::VectorXd(lu.solve(rhs))
-                                                     : Eigen::VectorXd::Constant(nv + n, std::nan(""));
-        Eigen::Map<Eigen::VectorXd>(acc + p * nv, nv) = solution.head(nv);
-        std::fill(forces + p * n_frames * 2, forces + (p + 1) * n_frames * 2, 0.0);
-        for (std::size_t k = 0; k < pinned.size(); ++k)
-          for (int c = 0; c < 2; ++c)
-            forces[(p * n_frames + pinned[k]) * 2 + c] = -solution(nv + 2 * static_cast<Eigen::Index>(k) + c);
-      }
+        contact_forward_point(h, w, p, q, v, u, stance, targets, gains[0], gains[1], acc, forces);
     });
+    return 0;
+  }
+  catch (const std::exception & e)
+  {
+    set_error(error, error_size, e.what());
+    return 1;
+  }
+}
+
+// `rnea2_contact_forward` with a model per state: state p is evaluated on `handles[p]` (all of the same nq, nv
+// and feet), in this thread. For a batch of robots that differ (the execution's model-error samples): one call
+// per integration stage instead of one per robot. Returns 0, or 1 with the reason.
+__attribute__((visibility("default"))) int rnea2_contact_forward_models(
+  void * const * handles,
+  int m,
+  const double * q,
+  const double * v,
+  const double * u,
+  const double * stance,
+  const double * targets,
+  const double * gains,  // (2,): ω [rad/s], ζ
+  double * acc,
+  double * forces,
+  char * error,
+  int error_size)
+{
+  try
+  {
+    for (Eigen::Index p = 0; p < m; ++p)
+    {
+      const Handle & h = *static_cast<const Handle *>(handles[p]);
+      std::unique_lock<std::mutex> lock(h.pool_mutex);
+      if (h.pool.empty())
+        h.pool.emplace_back(h.model);
+      contact_forward_point(h, h.pool.front(), p, q, v, u, stance, targets, gains[0], gains[1], acc, forces);
+    }
     return 0;
   }
   catch (const std::exception & e)

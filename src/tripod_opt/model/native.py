@@ -84,6 +84,12 @@ def _load(path: Path) -> ctypes.CDLL | str:
                            ctypes.c_int]
     except AttributeError as error:  # an old or foreign library under that name
         return f"{path.name} lacks a symbol: {error}"
+    try:  # newer than the rest: a library built before it still serves everything else
+        lib.rnea2_contact_forward_models.restype = ctypes.c_int
+        lib.rnea2_contact_forward_models.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p,
+                                                     ctypes.c_int]
+    except AttributeError:
+        pass
     return lib
 
 
@@ -317,6 +323,37 @@ class BatchDynamics:
         targets = np.ascontiguousarray(targets, dtype=np.float64)
         acc, forces = np.empty_like(v), np.empty((q.shape[0], self.n_feet, 2))
         self._pm._call("rnea2_contact_forward", q, v, u, stance, targets, np.array([omega, zeta]), acc, forces)
+        return acc, forces
+
+
+class ModelBatch:
+    """`BatchDynamics.contact_forward` for a batch of robots that differ (one state each, in order): one library
+    call per evaluation instead of one per robot (`rnea2_contact_forward_models`); a library built before that
+    entry point gives the same numbers robot by robot."""
+
+    def __init__(self, batches: list[BatchDynamics]):
+        self._batches = batches  # keeps the handles alive
+        self._pm = batches[0]._pm
+        self.n_feet = batches[0].n_feet
+        self._handles = (ctypes.c_void_p * len(batches))(*[b._pm._handle for b in batches])
+        self.one_call = hasattr(self._pm._lib, "rnea2_contact_forward_models")
+
+    def contact_forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, stance: np.ndarray,
+                        targets: np.ndarray, omega: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Accelerations (S, nv) and wall forces (S, F, 2), state s on robot s (`BatchDynamics.contact_forward`)."""
+        if not self.one_call:
+            parts = [b.contact_forward(q[s:s + 1], v[s:s + 1], u[s:s + 1], stance[s:s + 1], targets[s:s + 1], omega,
+                                       zeta) for s, b in enumerate(self._batches)]
+            return np.concatenate([a for a, _ in parts]), np.concatenate([f for _, f in parts])
+        q, v, u = (np.ascontiguousarray(x, dtype=np.float64) for x in (q, v, u))
+        stance = np.ascontiguousarray(stance, dtype=np.float64)
+        targets = np.ascontiguousarray(targets, dtype=np.float64)
+        acc, forces = np.empty_like(v), np.empty((q.shape[0], self.n_feet, 2))
+        error = ctypes.create_string_buffer(_ERROR_SIZE)
+        status = self._pm._lib.rnea2_contact_forward_models(self._handles, q.shape[0], q, v, u, stance, targets,
+                                                            np.array([omega, zeta]), acc, forces, error, _ERROR_SIZE)
+        if status != 0:
+            raise RuntimeError(f"rnea2_contact_forward_models failed: {error.value.decode(errors='replace')}")
         return acc, forces
 
 
