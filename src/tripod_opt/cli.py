@@ -47,9 +47,9 @@ def console_ipopt(cfg: Config, verbose: bool) -> Config:
 def check_robot_file(cfg: Config) -> None:
     """A missing URDF named as its field; the loader's FileNotFoundError would be blamed on the config file's
     path, like any other missing file of the run."""
-    path = cfg.urdf_path()
-    if path is not None and not path.is_file():
-        raise ConfigError("robot.urdf", f"no such file: {path}")
+    for field, path in (("robot.urdf", cfg.urdf_path()), ("execution.urdf", cfg.urdf_path(cfg.execution.urdf))):
+        if path is not None and not path.is_file():
+            raise ConfigError(field, f"no such file: {path}")
 
 
 def error_line(config: Path, exc: Exception) -> str:

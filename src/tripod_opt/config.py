@@ -337,6 +337,75 @@ class ServoConfig:
 
 
 @dataclass(frozen=True)
+class ExecutionConfig:
+    """The plan executed by simulated actuators, closed loop (docs/execution.md). Off by default: it costs a run
+    nothing then."""
+
+    mode: str = "off"
+    """"off"; "position": every joint a position servo (the SG90's own loop) on the planned angle; "torque":
+    torque-controlled joints, the plan's torques plus a time-varying LQR along the plan."""
+    urdf: str = ""
+    """The robot that executes the plan; empty: the plan's (`robot.urdf`). A relative path is relative to the
+    config file."""
+    dt_s: float = 1e-3
+    """RK4 step of the execution [s]; each command period is split into whole steps of at most this."""
+    command_period_s: float = 0.02
+    """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update."""
+    loop: str = "pd"
+    """Position servo loop: "pd" (τ = K_p e − K_d ω with K_d = τ_s/ω₀, the motor's back-EMF: the slope of the
+    `[servo]` line) or "p" (τ = K_p e)."""
+    proportional_band_rad: float = 0.07
+    """Angle error at which the position servo gives its stall torque: K_p = τ_s / band [rad]. Not on the SG90's
+    datasheet: an assumption (docs/execution.md "Gains"), spread by `robustness.servo_gain_pct`."""
+    dead_band_rad: float = 0.0157
+    """Angle errors below this give no torque [rad]: the SG90 datasheet's 10 µs dead band of its 1000 µs for 180°
+    pulse range is 1.8° wide, ±0.9°."""
+    backlash_rad: float = 0.0
+    """Gear backlash [rad]: a torque reversal transmits nothing while the motor crosses the gap at its no-load
+    speed (backlash / ω₀ seconds). 0: none."""
+    feedback: bool = True
+    """Torque mode: the LQR's feedback on; false: the plan's torques alone (open loop)."""
+    lqr_angle_tolerance_rad: float = 0.01
+    """Bryson's rule for the LQR's state weight: an angle or trunk-yaw error of this size (and a trunk position
+    error of this times 0.1 m) costs as much as a torque of `lqr_torque_tolerance_Nm` [rad]."""
+    lqr_rate_tolerance_rad_s: float = 0.5
+    """The same for the rates [rad/s] (trunk velocity: times 0.1 m)."""
+    lqr_torque_tolerance_Nm: float = 0.05
+    """The torque of Bryson's rule [N m]."""
+    max_saturation_s: float = 0.2
+    """A joint held on its servo line (torque asked beyond it) longer than this without a break fails the run [s]."""
+
+
+@dataclass(frozen=True)
+class RobustnessConfig:
+    """A Monte Carlo of model errors on the execution (docs/execution.md "Error model"): needs `execution.mode`.
+    Each sample draws every error once, uniformly in ± the bound (the delay in [0, bound]), from the seed alone."""
+
+    samples: int = 0
+    """Number of samples, each run on the baseline and the optimum alike; 0: off."""
+    seed: int = 0
+    """Seed of the samples: sample k's errors depend on (seed, k) only, whatever the workers."""
+    mass_pct: float = 5.0
+    """Each body's mass and rotational inertia scaled by 1 ± this/100 [%]."""
+    com_offset_m: float = 0.002
+    """Each body's centre of mass moved by ± this along each in-plane axis of its link [m]."""
+    link_length_m: float = 0.001
+    """Each thigh and shank longer or shorter by ± this [m]."""
+    foothold_m: float = 0.002
+    """Each foot's wall point at t = 0 off its planned foothold by ± this in x and in y [m]."""
+    servo_gain_pct: float = 20.0
+    """Each joint's gain (K_p; the LQR's gain in torque mode) scaled by 1 ± this/100 [%]."""
+    command_delay_s: float = 0.01
+    """The commands reach the joints this much late at most [s] (one delay per sample, in whole RK4 steps)."""
+    angle_noise_rad: float = 0.003
+    """Standard deviation of each measured joint angle's error, redrawn every command period [rad]."""
+    workers: int = 2
+    """Dask worker processes of the local cluster that runs the samples (1: in this process)."""
+    scheduler: str = ""
+    """Address of an existing Dask scheduler to run the samples on instead (empty: a local cluster)."""
+
+
+@dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -348,12 +417,16 @@ class Config:
     ocp: OcpConfig = field(default_factory=OcpConfig)
     grip: GripConfig = field(default_factory=GripConfig)
     servo: ServoConfig = field(default_factory=ServoConfig)
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
     source: str = ""  # path of the TOML file, set by load_config
 
-    def urdf_path(self) -> Path | None:
-        if not self.robot.urdf:
+    def urdf_path(self, urdf: str | None = None) -> Path | None:
+        """`robot.urdf` (or `urdf`, e.g. `execution.urdf`) as a path, relative to the config file; None if empty."""
+        urdf = self.robot.urdf if urdf is None else urdf
+        if not urdf:
             return None
-        path = Path(self.robot.urdf)
+        path = Path(urdf)
         if not path.is_absolute() and self.source:
             path = Path(self.source).parent / path
         return path
@@ -413,6 +486,16 @@ BOUNDS: dict[type, dict[str, Bound]] = {
     GripConfig: {"radius_m": NON_NEGATIVE, "half_sizes_m": NON_NEGATIVE, "adhesion_N": NON_NEGATIVE,
                  "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
     ServoConfig: {name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
+    ExecutionConfig: {"dt_s": Bound(0.0, 0.01, low_open=True, reason="RK4 on the servo loop's fast pole"),
+                      "command_period_s": POSITIVE, "proportional_band_rad": POSITIVE,
+                      "dead_band_rad": NON_NEGATIVE, "backlash_rad": NON_NEGATIVE,
+                      **{key: POSITIVE for key in ("lqr_angle_tolerance_rad", "lqr_rate_tolerance_rad_s",
+                                                   "lqr_torque_tolerance_Nm", "max_saturation_s")}},
+    RobustnessConfig: {"samples": Bound(0, 100000), "seed": Bound(0), "mass_pct": Bound(0.0, 50.0),
+                       "servo_gain_pct": Bound(0.0, 90.0),
+                       **{key: NON_NEGATIVE for key in ("com_offset_m", "link_length_m", "foothold_m",
+                                                        "command_delay_s", "angle_noise_rad")},
+                       "workers": Bound(1, 64)},
 }
 
 CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
@@ -423,6 +506,7 @@ CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
                 "limit_rows": ("all", "screened")},
     TrunkConfig: {"mode": ("paper", "free")},
     GripConfig: {"pad_shape": PAD_SHAPES},
+    ExecutionConfig: {"mode": ("off", "position", "torque"), "loop": ("pd", "p")},
 }
 
 # The rules `validate` checks in code of its own (shapes, sums, parity), as docs/configuration.md states them.
@@ -440,6 +524,8 @@ RULES: dict[type, dict[str, str]] = {
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
+    ExecutionConfig: {"urdf": "an existing file, reachable footholds", "command_period_s": ">= dt_s"},
+    RobustnessConfig: {"samples": "> 0 needs execution.mode on"},
 }
 
 SECTIONS: dict[type, str] = {}  # dataclass → its dotted table name, e.g. TrunkConfig → "ocp.trunk"
@@ -604,6 +690,11 @@ def validate(cfg: Config) -> None:
     validate_ipopt(o.ipopt)
     validate_grip(cfg.grip)
     validate_servo(cfg.servo)
+    e = cfg.execution
+    _require(e.command_period_s >= e.dt_s, "execution.command_period_s",
+             f"must be at least execution.dt_s = {fmt(e.dt_s)} s, got {fmt(e.command_period_s)}")
+    _require(cfg.robustness.samples == 0 or e.mode != "off", "robustness.samples",
+             f"{cfg.robustness.samples} samples need an execution: set execution.mode to \"position\" or \"torque\"")
 
 
 def _section(cfg: Config, dotted: str) -> Any:

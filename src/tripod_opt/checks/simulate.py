@@ -179,14 +179,14 @@ class ContactDynamics:
         return np.stack([self.data.oMf[f].translation[:2].copy() for f in self.robot.foot_frame_ids])
 
 
-def _phase_times(phase: Phase, dt_s: float) -> tuple[np.ndarray, float]:
+def phase_times(phase: Phase, dt_s: float) -> tuple[np.ndarray, float]:
     """Step start times of a phase and the (uniform) step, the last step ending exactly at the phase end."""
     n = max(1, int(round(phase.duration_s / dt_s)))
     h = phase.duration_s / n
     return phase.start_s + h * np.arange(n), h
 
 
-class _Evaluator:
+class Evaluator:
     """Constrained accelerations of a batch of states, each with its own pinned feet and targets: the C++
     library in one call where it is built, else `ContactDynamics` state by state (the same equations)."""
 
@@ -242,7 +242,7 @@ class _Run:
 
 
 def _prepare(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], Trajectory], dt_s: float) -> _Run:
-    starts, h = _phase_times(phase, dt_s)
+    starts, h = phase_times(phase, dt_s)
     n = starts.size
     ends = starts + h
     ends[-1] = phase.end_s
@@ -273,7 +273,42 @@ def planned_torques(robot: Robot, plan: Trajectory) -> tuple[np.ndarray, np.ndar
     return net[:, BASE_DOF:], forces
 
 
-def _integrate(runs: list[_Run], evaluate: _Evaluator, restarts: list[float | None]) -> None:
+StageTorques = Callable[[int, np.ndarray, np.ndarray], np.ndarray]  # (RK4 stage 0–3, q, v) → joint torques (S, 6)
+
+
+@dataclass(frozen=True)
+class Rk4Step:
+    """One RK4 step of a batch: the new state, and the acceleration and wall forces at the step's start."""
+
+    q: np.ndarray  # (S, 9)
+    v: np.ndarray
+    a: np.ndarray  # (S, 9) at the start (stage 1)
+    forces: np.ndarray  # (S, 3, 2) at the start
+    stages_finite: np.ndarray  # (S,) bool: every stage's acceleration finite
+
+
+def rk4_step(evaluate: Evaluator, q0: np.ndarray, v0: np.ndarray, h: np.ndarray | float, torques: StageTorques,
+             stance: np.ndarray, targets: np.ndarray) -> Rk4Step:
+    """The classical RK4 step of (q, v) under the constrained dynamics of `evaluate`, for a batch of states.
+
+    `torques(stage, q, v)` gives the joint torques at each stage's state: the planned ones pre-sampled at the
+    step's start, midpoint (twice) and end for the open-loop simulation, a feedback law for the execution
+    (`tripod_opt.execution`), which integrates the same way.
+    """
+    a1, lam = evaluate(q0, v0, torques(0, q0, v0), stance, targets)
+    q2, v2 = q0 + 0.5 * h * v0, v0 + 0.5 * h * a1
+    a2, _ = evaluate(q2, v2, torques(1, q2, v2), stance, targets)
+    q3, v3 = q0 + 0.5 * h * v2, v0 + 0.5 * h * a2
+    a3, _ = evaluate(q3, v3, torques(2, q3, v3), stance, targets)
+    q4, v4 = q0 + h * v3, v0 + h * a3
+    a4, _ = evaluate(q4, v4, torques(3, q4, v4), stance, targets)
+    q_new = q0 + h / 6.0 * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
+    v_new = v0 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    finite = np.all(np.isfinite(np.concatenate([a1, a2, a3, a4], axis=1)), axis=1)
+    return Rk4Step(q_new, v_new, a1, lam, finite)
+
+
+def _integrate(runs: list[_Run], evaluate: Evaluator, restarts: list[float | None]) -> None:
     """RK4 of every run — each phase, and each restart segment of it (`restarts[r]` for run r) — in lockstep,
     one batch per stage."""
     segments = []  # (run, first step, steps)
@@ -300,19 +335,10 @@ def _integrate(runs: list[_Run], evaluate: _Evaluator, restarts: list[float | No
         act = np.flatnonzero(alive & (j < seg_len))
         if act.size == 0:
             break
-        hh, st, tg = h[act], stance[act], targets[act]
-        tau_r, tau_m, tau_l = taus[0, act, j], taus[1, act, j], taus[2, act, j]
-        q0, v0 = q[act], v[act]
-        a1, lam = evaluate(q0, v0, tau_r, st, tg)
-        q2, v2 = q0 + 0.5 * hh * v0, v0 + 0.5 * hh * a1
-        a2, _ = evaluate(q2, v2, tau_m, st, tg)
-        q3, v3 = q0 + 0.5 * hh * v2, v0 + 0.5 * hh * a2
-        a3, _ = evaluate(q3, v3, tau_m, st, tg)
-        q4, v4 = q0 + hh * v3, v0 + hh * a3
-        a4, _ = evaluate(q4, v4, tau_l, st, tg)
-        q_new = q0 + hh / 6.0 * (v0 + 2.0 * v2 + 2.0 * v3 + v4)
-        v_new = v0 + hh / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        stage_ok = np.all(np.isfinite(np.concatenate([a1, a2, a3, a4], axis=1)), axis=1)
+        stage_taus = (taus[0, act, j], taus[1, act, j], taus[1, act, j], taus[2, act, j])
+        step = rk4_step(evaluate, q[act], v[act], h[act], lambda stage, _q, _v: stage_taus[stage], stance[act],
+                        targets[act])
+        q_new, v_new, lam, stage_ok = step.q, step.v, step.forces, step.stages_finite
         step_ok = stage_ok & np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(v_new), axis=1)
         lam_out[act[stage_ok], j] = lam[stage_ok]
         q_out[act[step_ok], j], v_out[act[step_ok], j] = q_new[step_ok], v_new[step_ok]
@@ -340,7 +366,7 @@ def _integrate(runs: list[_Run], evaluate: _Evaluator, restarts: list[float | No
         run.forces[-1] = lam_end[0]
 
 
-def _unstable_rate_mid(run: _Run, evaluate: _Evaluator) -> float:
+def _unstable_rate_mid(run: _Run, evaluate: Evaluator) -> float:
     """`unstable_rate` of the plan at the middle step of the phase."""
     n, mid = run.n, run.n // 2
     return unstable_rate(evaluate, run.plan.q[n + mid], run.plan.v[n + mid], run.tau_m[mid], run.stance, run.targets)
@@ -366,7 +392,7 @@ def _report(robot: Robot, run: _Run, rate: float) -> dict:
 def _simulate(robot: Robot, phases, traj_fn, dt_s, omega, zeta, restarts) -> list[list[dict]]:
     """Per entry of `restarts`, the per-phase arrays of every phase. The plan is sampled and its torques are
     computed once for all of them, and all are integrated in one lockstep batch."""
-    evaluate = _Evaluator(robot, omega, zeta)
+    evaluate = Evaluator(robot, omega, zeta)
     plans = [_prepare(robot, phase, traj_fn, dt_s) for phase in phases]
     runs = [replace(plan, q=plan.q.copy(), v=plan.v.copy(), forces=plan.forces.copy()) for _ in restarts
             for plan in plans]
@@ -388,7 +414,7 @@ def simulate_phase(robot: Robot, phase: Phase, traj_fn: Callable[[np.ndarray], T
     return _simulate(robot, [phase], traj_fn, dt_s, omega, zeta, [restart_s])[0][0]
 
 
-def unstable_rate(evaluate: _Evaluator, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: np.ndarray,
+def unstable_rate(evaluate: Evaluator, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: np.ndarray,
                   targets: np.ndarray, step: float = 1e-7) -> float:
     """Largest real part (1/s) of the eigenvalues of the linearised constrained dynamics at (q, v, τ).
 

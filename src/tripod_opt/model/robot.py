@@ -100,6 +100,15 @@ def load_robot(urdf_path: str | Path = DEFAULT_URDF, armature_kgm2: float = 0.0)
     armature[BASE_DOF:] = armature_kgm2  # the planar base is not actuated: no rotor on it
     model.armature = armature
 
+    _, _, h = _read_legs(model)
+    placement = model.jointPlacements[1].copy()
+    placement.translation = np.array([0.0, 0.0, h])
+    model.jointPlacements[1] = placement
+    return robot_from_model(model, urdf_path)
+
+
+def _read_legs(model: pin.Model) -> tuple[tuple[LegGeometry, ...], tuple[int, ...], float]:
+    """Each leg's geometry, the foot frames and the foot pins' length h, read from a loaded model."""
     legs = []
     foot_ids = []
     heights = []
@@ -129,15 +138,18 @@ def load_robot(urdf_path: str | Path = DEFAULT_URDF, armature_kgm2: float = 0.0)
     h = heights[0]
     if not np.allclose(heights, h):
         raise ValueError(f"robot.urdf: the foot pins differ in length: {heights}")
-    placement = model.jointPlacements[1].copy()
-    placement.translation = np.array([0.0, 0.0, h])
-    model.jointPlacements[1] = placement
+    return tuple(legs), tuple(foot_ids), h
 
+
+def robot_from_model(model: pin.Model, urdf_path: Path) -> Robot:
+    """The `Robot` of a model on the planar base (`load_robot`'s, or a copy of it with other links or masses):
+    its geometry, masses and limits read back from the model."""
+    legs, foot_ids, h = _read_legs(model)
     return Robot(
         model=model,
         urdf_path=urdf_path,
-        legs=tuple(legs),
-        foot_frame_ids=tuple(foot_ids),
+        legs=legs,
+        foot_frame_ids=foot_ids,
         body_height_m=h,
         trunk_mass_kg=float(model.inertias[1].mass),
         q_lower=np.array(model.lowerPositionLimit[BASE_DOF:]),
