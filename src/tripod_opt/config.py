@@ -347,8 +347,13 @@ class ExecutionConfig:
     urdf: str = ""
     """The robot that executes the plan; empty: the plan's (`robot.urdf`). A relative path is relative to the
     config file."""
-    dt_s: float = 1e-3
-    """RK4 step of the execution [s]; each command period is split into whole steps of at most this."""
+    armature_kgm2: float = 8e-5
+    """The executing servos' reflected rotor inertia on each joint [kg m²], whatever the plan assumed
+    (`robot.armature_kgm2`): a micro servo's ~5e-9 kg m² rotor through its ~1:130 gear (docs/studies.md). It
+    dominates the links' own inertia about the joints and sets how fast the servo loop is."""
+    dt_s: float = 2e-3
+    """RK4 step of the execution [s]; each command period is split into whole steps of at most this. The servo
+    loop's fastest poles are near 170 rad/s with the default armature (docs/execution.md "Integration")."""
     command_period_s: float = 0.02
     """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update."""
     loop: str = "pd"
@@ -487,6 +492,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
                  "friction_mu": POSITIVE, "polygon_facets": Bound(4), "ocp_buffer_N": NON_NEGATIVE},
     ServoConfig: {name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
     ExecutionConfig: {"dt_s": Bound(0.0, 0.01, low_open=True, reason="RK4 on the servo loop's fast pole"),
+                      "armature_kgm2": NON_NEGATIVE,
                       "command_period_s": POSITIVE, "proportional_band_rad": POSITIVE,
                       "dead_band_rad": NON_NEGATIVE, "backlash_rad": NON_NEGATIVE,
                       **{key: POSITIVE for key in ("lqr_angle_tolerance_rad", "lqr_rate_tolerance_rad_s",

@@ -86,8 +86,10 @@ def _load(path: Path) -> ctypes.CDLL | str:
         return f"{path.name} lacks a symbol: {error}"
     try:  # newer than the rest: a library built before it still serves everything else
         lib.rnea2_contact_forward_models.restype = ctypes.c_int
-        lib.rnea2_contact_forward_models.argtypes = [ctypes.c_void_p, ctypes.c_int, *[_DOUBLES] * 8, ctypes.c_char_p,
-                                                     ctypes.c_int]
+        # raw addresses: `ModelBatch` passes buffers it owns (four calls per RK4 step, ndpointer's checks would
+        # cost more than a one-robot batch's work)
+        lib.rnea2_contact_forward_models.argtypes = [ctypes.c_void_p, ctypes.c_int, *[ctypes.c_void_p] * 8,
+                                                     ctypes.c_char_p, ctypes.c_int]
     except AttributeError:
         pass
     return lib
@@ -329,7 +331,8 @@ class BatchDynamics:
 class ModelBatch:
     """`BatchDynamics.contact_forward` for a batch of robots that differ (one state each, in order): one library
     call per evaluation instead of one per robot (`rnea2_contact_forward_models`); a library built before that
-    entry point gives the same numbers robot by robot."""
+    entry point gives the same numbers robot by robot. The arrays cross into the library through buffers of
+    this object (copied in, addresses taken once)."""
 
     def __init__(self, batches: list[BatchDynamics]):
         self._batches = batches  # keeps the handles alive
@@ -337,6 +340,12 @@ class ModelBatch:
         self.n_feet = batches[0].n_feet
         self._handles = (ctypes.c_void_p * len(batches))(*[b._pm._handle for b in batches])
         self.one_call = hasattr(self._pm._lib, "rnea2_contact_forward_models")
+        m, nq, nv = len(batches), self._pm.model.nq, self._pm.model.nv
+        self._in = [np.zeros((m, nq)), np.zeros((m, nv)), np.zeros((m, nv)), np.zeros((m, self.n_feet)),
+                    np.zeros((m, self.n_feet, 2)), np.zeros(2)]
+        self._out = [np.zeros((m, nv)), np.zeros((m, self.n_feet, 2))]
+        self._addresses = [a.ctypes.data for a in self._in + self._out]
+        self._error = ctypes.create_string_buffer(_ERROR_SIZE)
 
     def contact_forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, stance: np.ndarray,
                         targets: np.ndarray, omega: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
@@ -345,16 +354,13 @@ class ModelBatch:
             parts = [b.contact_forward(q[s:s + 1], v[s:s + 1], u[s:s + 1], stance[s:s + 1], targets[s:s + 1], omega,
                                        zeta) for s, b in enumerate(self._batches)]
             return np.concatenate([a for a, _ in parts]), np.concatenate([f for _, f in parts])
-        q, v, u = (np.ascontiguousarray(x, dtype=np.float64) for x in (q, v, u))
-        stance = np.ascontiguousarray(stance, dtype=np.float64)
-        targets = np.ascontiguousarray(targets, dtype=np.float64)
-        acc, forces = np.empty_like(v), np.empty((q.shape[0], self.n_feet, 2))
-        error = ctypes.create_string_buffer(_ERROR_SIZE)
-        status = self._pm._lib.rnea2_contact_forward_models(self._handles, q.shape[0], q, v, u, stance, targets,
-                                                            np.array([omega, zeta]), acc, forces, error, _ERROR_SIZE)
+        for buffer, x in zip(self._in, (q, v, u, stance, targets, (omega, zeta))):
+            buffer[...] = x
+        status = self._pm._lib.rnea2_contact_forward_models(self._handles, len(self._batches), *self._addresses,
+                                                            self._error, _ERROR_SIZE)
         if status != 0:
-            raise RuntimeError(f"rnea2_contact_forward_models failed: {error.value.decode(errors='replace')}")
-        return acc, forces
+            raise RuntimeError(f"rnea2_contact_forward_models failed: {self._error.value.decode(errors='replace')}")
+        return self._out[0].copy(), self._out[1].copy()
 
 
 _BATCH: dict[int, tuple[object, BatchDynamics | None]] = {}  # id(robot) → (robot, its batch dynamics)
