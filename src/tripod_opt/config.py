@@ -355,7 +355,8 @@ class ExecutionConfig:
     """RK4 step of the execution [s]; each command period is split into whole steps of at most this. The servo
     loop's fastest poles are near 170 rad/s with the default armature (docs/execution.md "Integration")."""
     command_period_s: float = 0.02
-    """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update."""
+    """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update.
+    0: an ideal commander, the plan itself at every RK4 stage (torque mode: the LQR at every step)."""
     loop: str = "pd"
     """Position servo loop: "pd" (τ = K_p e − K_d ω with K_d = τ_s/ω₀, the motor's back-EMF: the slope of the
     `[servo]` line) or "p" (τ = K_p e)."""
@@ -493,7 +494,7 @@ BOUNDS: dict[type, dict[str, Bound]] = {
     ServoConfig: {name: NON_NEGATIVE for name in ("stall_torque_Nm", "no_load_speed_rad_s", "rated_torque_Nm")},
     ExecutionConfig: {"dt_s": Bound(0.0, 0.01, low_open=True, reason="RK4 on the servo loop's fast pole"),
                       "armature_kgm2": NON_NEGATIVE,
-                      "command_period_s": POSITIVE, "proportional_band_rad": POSITIVE,
+                      "command_period_s": NON_NEGATIVE, "proportional_band_rad": POSITIVE,
                       "dead_band_rad": NON_NEGATIVE, "backlash_rad": NON_NEGATIVE,
                       **{key: POSITIVE for key in ("lqr_angle_tolerance_rad", "lqr_rate_tolerance_rad_s",
                                                    "lqr_torque_tolerance_Nm", "max_saturation_s")}},
@@ -530,7 +531,7 @@ RULES: dict[type, dict[str, str]] = {
     TrunkConfig: {key: "lower <= upper" for key in ("x_bounds_m", "y_offset_bounds_m", "yaw_bounds_rad")},
     WeightsConfig: {key: "tau_sq + peak_tau + energy > 0" for key in ("tau_sq", "peak_tau", "energy")},
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
-    ExecutionConfig: {"urdf": "an existing file, reachable footholds", "command_period_s": ">= dt_s"},
+    ExecutionConfig: {"urdf": "an existing file, reachable footholds", "command_period_s": "0 or >= dt_s"},
     RobustnessConfig: {"samples": "> 0 needs execution.mode on"},
 }
 
@@ -697,8 +698,8 @@ def validate(cfg: Config) -> None:
     validate_grip(cfg.grip)
     validate_servo(cfg.servo)
     e = cfg.execution
-    _require(e.command_period_s >= e.dt_s, "execution.command_period_s",
-             f"must be at least execution.dt_s = {fmt(e.dt_s)} s, got {fmt(e.command_period_s)}")
+    _require(e.command_period_s == 0 or e.command_period_s >= e.dt_s, "execution.command_period_s",
+             f"must be 0 or at least execution.dt_s = {fmt(e.dt_s)} s, got {fmt(e.command_period_s)}")
     _require(cfg.robustness.samples == 0 or e.mode != "off", "robustness.samples",
              f"{cfg.robustness.samples} samples need an execution: set execution.mode to \"position\" or \"torque\"")
 

@@ -55,6 +55,7 @@ from tripod_opt.checks.verify import (
     verify_limits,
 )
 from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig, replace_section
+from tripod_opt.execution.stage import ExecutionResult, check_execution_robot, execute_gaits
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds
@@ -66,6 +67,7 @@ from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp, Iteration, OcpResult
 from tripod_opt.ocp.warmstart import Motion
+from tripod_opt.outputs.execution_report import write_execution
 from tripod_opt.outputs.report import report_markdown
 from tripod_opt.outputs.results import staged_folder, write_json, write_trajectory
 
@@ -122,6 +124,8 @@ def prepare(cfg: Config) -> Prepared:
             # at t = 0 the footholds are as configured; later the stride has moved the trunk and the swung feet
             field = f"gait.footholds_m[{exc.leg - 1}]" if not exc.time_s else "gait.stride_m"
             raise ConfigError(field, str(exc)) from None
+    if cfg.execution.mode != "off":
+        check_execution_robot(cfg, robot, [gait, base_gait])
     return Prepared(robot, gait, base_gait)
 
 
@@ -436,10 +440,14 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
         sizing = {name: (analysis, size_joints(servo, analysis)) for name, (_, analysis) in runs.items()}
         for name, (_, joints) in sizing.items():
             summary["gaits"][name]["servo"] = servo_summary(servo, joints)
+        execution = execute_gaits(cfg, prep.robot, runs, log) if cfg.execution.mode != "off" else None
+        if execution is not None:
+            summary["execution"] = execution.summary
+            write_execution(out, execution)
         if cfg.output.figures or cfg.output.animation:
             from tripod_opt.outputs.drawing import draw_all
 
-            gifs, pngs = drawing_jobs(out, cfg, prep.robot, runs, optimal, grips, servo, sizing)
+            gifs, pngs = drawing_jobs(out, cfg, prep.robot, runs, optimal, grips, servo, sizing, execution)
             what = ([f"{len(pngs)} figures"] if pngs else []) + (["the animations"] if gifs else [])
             log("writing " + " and ".join(what))
             draw_all(gifs + pngs)  # the GIFs first: the slowest, and draw_all deals the jobs out round-robin
@@ -454,10 +462,12 @@ def run_experiment(cfg: Config, results_root: Path, log: Log) -> int:
 
 
 def drawing_jobs(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gait, GaitAnalysis]],
-                 optimal: OptimalRun | None, grips: dict, servo, sizing: dict) -> tuple[list, list]:
+                 optimal: OptimalRun | None, grips: dict, servo, sizing: dict,
+                 execution: ExecutionResult | None = None) -> tuple[list, list]:
     """The jobs that write a run's GIFs (`output.animation`) and its PNG figures (`output.figures`), as two lists
     for `draw_all`. The drawing modules are imported here only: they are a leaf."""
     from tripod_opt.outputs.animation import write_animation
+    from tripod_opt.outputs.execution_figure import execution_figure_jobs
     from tripod_opt.outputs.grip_figure import write_grip_figures
     from tripod_opt.outputs.plots import figure_jobs
     from tripod_opt.outputs.servo_figure import plot_servo
@@ -476,4 +486,6 @@ def drawing_jobs(out: Path, cfg: Config, robot: Robot, runs: dict[str, tuple[Gai
                                   {name: (runs[name][0], grip) for name, (grip, _) in grips.items()}))
     if sizing:
         jobs.append(functools.partial(plot_servo, out / "servo.png", servo, sizing))
+    if execution is not None:
+        jobs += execution_figure_jobs(out, execution)
     return gifs, jobs

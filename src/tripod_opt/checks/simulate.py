@@ -308,6 +308,17 @@ def rk4_step(evaluate: Evaluator, q0: np.ndarray, v0: np.ndarray, h: np.ndarray 
     return Rk4Step(q_new, v_new, a1, lam, finite)
 
 
+class _Planned:
+    """`rk4_step`'s torques of the open-loop simulation: the plan's, pre-sampled at the step's start, midpoint
+    (stages 1 and 2) and end, whatever the state."""
+
+    def __init__(self, taus: np.ndarray):
+        self.taus = taus  # (3, S, 6)
+
+    def __call__(self, stage: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.taus[(0, 1, 1, 2)[stage]]
+
+
 def _integrate(runs: list[_Run], evaluate: Evaluator, restarts: list[float | None]) -> None:
     """RK4 of every run — each phase, and each restart segment of it (`restarts[r]` for run r) — in lockstep,
     one batch per stage."""
@@ -335,9 +346,7 @@ def _integrate(runs: list[_Run], evaluate: Evaluator, restarts: list[float | Non
         act = np.flatnonzero(alive & (j < seg_len))
         if act.size == 0:
             break
-        stage_taus = (taus[0, act, j], taus[1, act, j], taus[1, act, j], taus[2, act, j])
-        step = rk4_step(evaluate, q[act], v[act], h[act], lambda stage, _q, _v: stage_taus[stage], stance[act],
-                        targets[act])
+        step = rk4_step(evaluate, q[act], v[act], h[act], _Planned(taus[:, act, j]), stance[act], targets[act])
         q_new, v_new, lam, stage_ok = step.q, step.v, step.forces, step.stages_finite
         step_ok = stage_ok & np.all(np.isfinite(q_new), axis=1) & np.all(np.isfinite(v_new), axis=1)
         lam_out[act[stage_ok], j] = lam[stage_ok]

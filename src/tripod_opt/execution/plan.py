@@ -8,7 +8,9 @@ values belong to it).
 
 The grid: each phase is cut into whole command periods (`execution.command_period_s`, shortened so that they
 fill the phase: T / round(T / period)), and each command period into whole RK4 steps of at most
-`execution.dt_s`. So commands and steps start at every phase switch, where the stance feet change.
+`execution.dt_s`. So commands and steps start at every phase switch, where the stance feet change. A period of
+0 is the ideal commander: a command per step, and the position servos read the plan at every RK4 stage
+(`stage_times`).
 """
 
 from __future__ import annotations
@@ -65,6 +67,10 @@ class Grid:
     command_step: np.ndarray  # (N,) first step of each command
     end_s: float  # the cycle's end
 
+    def stage_times(self) -> np.ndarray:
+        """(G, 3): each step's start, midpoint and end (the RK4 stages' times: stages 1 and 2 share the middle)."""
+        return self.step_t[:, None] + self.step_h[:, None] * np.array([0.0, 0.5, 1.0])
+
     @property
     def steps(self) -> int:
         return self.step_t.size
@@ -83,7 +89,10 @@ def execution_grid(gait: Gait, command_period_s: float, dt_s: float) -> Grid:
     step_t, step_h, step_phase, step_command = [], [], [], []
     command_t, command_phase, command_period, command_step = [], [], [], []
     for phase in gait.phases:
-        commands = max(1, int(round(phase.duration_s / command_period_s)))
+        if command_period_s == 0:  # the ideal commander: a command per step
+            commands = max(1, int(np.ceil(phase.duration_s / dt_s - 1e-9)))
+        else:
+            commands = max(1, int(round(phase.duration_s / command_period_s)))
         period = phase.duration_s / commands
         per_command = max(1, int(np.ceil(period / dt_s - 1e-9)))
         h = period / per_command

@@ -11,11 +11,13 @@ the forward simulation's step; the constrained dynamics of all the batch's robot
   from the measured state), clipped to the servo line at the stage's speed.
 
 A command issued at step g is in force for a sample from step g + its delay on (before the first command:
-the first). Stance feet are pinned where they are (`checks.simulate`'s Baumgarte-stabilised KKT system): at
-t = 0 on the plan's footholds plus the sample's placement error, with each leg's angles from the closed-form
-IK of the plan's trunk pose; at touchdown where the executed swing foot is, after a perfectly plastic impact
-(v⁺ = v − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J v, the feet's velocity zeroed; the same map makes the initial velocity consistent).
-A lift-off releases the foot.
+the first). Stance feet are pinned where they are (`checks.simulate`'s Baumgarte-stabilised KKT system): first on the
+plan's footholds plus the sample's placement error, each leg's angles from the closed-form IK of the plan's
+trunk pose, where the robot settles on its three feet under the first command for `SETTLE_S` before t = 0
+(`_settle`), and starts the cycle from that pose with the plan's velocity at t = 0 (a periodic gait is in
+motion there), made consistent with the pinned feet; at touchdown where the executed swing foot is, after a
+perfectly plastic impact (v⁺ = v − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J v, the feet's velocity zeroed; the same map makes the
+initial velocity consistent). A lift-off releases the foot.
 
 Checked at every step: the ZMP margin on the support line (swing phases), the joint limits, each joint's run
 of saturated steps, and divergence (a non-finite state ends that sample). Recorded every `record_every` steps
@@ -39,6 +41,9 @@ from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics
 from tripod_opt.model.native import ModelBatch, batch_dynamics
 from tripod_opt.model.robot import BASE_DOF, Robot
 
+SETTLE_S = 0.5  # s of the robot settling on its placed feet before t = 0 (`_settle`): the servo poles are
+# near 100-170 rad/s, so their transients are long gone
+
 
 @dataclass(frozen=True)
 class Actuation:
@@ -47,6 +52,7 @@ class Actuation:
     mode: str
     loop: ServoLoop  # the servo line limits both; the loop's gains serve the position mode
     command_q: np.ndarray | None = None  # (N, 6) the plan's joint angles at the commands
+    stage_q: np.ndarray | None = None  # (G, 3, 6) instead, the ideal commander's: the plan at each step's stages
     lqr: LqrSchedule | None = None
     feedback: bool = True  # torque mode: False feeds the plan's torques alone
 
@@ -60,6 +66,7 @@ class Event:
     phase: int
     where: int | None = None
     value: float | None = None
+    detail: str | None = None  # the grip's: which limit
 
 
 @dataclass
@@ -192,20 +199,22 @@ class _Actuators:
         self.backlash = Backlash(gain.shape[0], actuation.loop)
         self.issued = np.zeros((gain.shape[0], commands, 6))  # torque mode: each command as issued
         self.rows = np.arange(gain.shape[0])
-        self.active = np.zeros(gain.shape[0], dtype=int)
+        self.active = np.zeros(gain.shape[0], dtype=int)  # the command in force (ideal commander: the step)
         self.noise = np.zeros((gain.shape[0], 6))
         self.tau0 = self.saturated0 = np.zeros((gain.shape[0], 6))
 
-    def issue(self, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray) -> None:
-        """Torque mode: command j from the state measured at its start."""
+    def issue(self, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray, hold: bool = False) -> None:
+        """Torque mode: command j from the state measured at its start (`hold`: about the plan's pose at rest)."""
         if self.actuation.mode == "torque":
-            self.issued[:, j] = _torque_command(self.actuation, j, q, v, noise, self.gain)
+            self.issued[:, j] = _torque_command(self.actuation, j, q, v, noise, self.gain, hold)
 
     def __call__(self, stage: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         act, loop = self.actuation, self.actuation.loop
         omega = v[:, BASE_DOF:]
         if act.mode == "position":
-            error = act.command_q[self.active] - (q[:, BASE_DOF:] + self.noise)
+            command = (act.command_q[self.active] if act.stage_q is None
+                       else act.stage_q[self.active, (0, 1, 1, 2)[stage]])
+            error = command - (q[:, BASE_DOF:] + self.noise)
             tau, saturated = servo_torque(loop, self.gain, error, omega)
         else:
             tau, saturated = on_servo_line(self.issued[self.rows, self.active], omega, loop.stall_Nm,
@@ -235,6 +244,10 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
     delay = np.array([int(round(e.delay_s / grid.step)) for e in errors])
     noise = np.stack([e.noise_rad[:grid.command_t.size] for e in errors])  # (S, N, 6)
     actuators = _Actuators(actuation, np.stack([e.gain_scale for e in errors]), grid.command_t.size)
+    q, v = _settle(evaluate, actuators, grid, q, v, targets, noise[:, 0])
+    v0 = plan.at(np.array([0.0]), 0)[1][0]  # the cycle starts in motion: the plan's velocity, made consistent
+    for s in np.flatnonzero(alive):
+        v[s] = plastic_impact(robots[s], q[s], v0, stance_of(plan, 0))
     records: list[tuple] = []
     steps_in_phase, legs, stance = 0, (), np.zeros((n, 3))
     for g in range(grid.steps):
@@ -248,7 +261,9 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
         j = int(grid.step_command[g])
         if g == grid.command_step[j]:
             actuators.issue(j, q, v, noise[:, j])
-        actuators.active, actuators.noise = grid.step_command[np.maximum(g - delay, 0)], noise[:, j]
+        actuators.active = np.maximum(g - delay, 0) if actuation.stage_q is not None else \
+            grid.step_command[np.maximum(g - delay, 0)]
+        actuators.noise = noise[:, j]
         h = float(grid.step_h[g])
         step = rk4_step(evaluate, q, v, h, actuators, stance, targets)
         applied = np.where(actuators.backlash.transmits(), actuators.tau0, 0.0)
@@ -273,6 +288,26 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
     return _runs(records, checks, dead_after)
 
 
+def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.ndarray, v: np.ndarray,
+            targets: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The robot put on the wall: all three feet pinned where they were placed, the first command held (in
+    torque mode re-issued every command period) for SETTLE_S, unchecked; the state it comes to rest in starts
+    the cycle. Without it a sample would start where the IK put it, its servos fighting the misplaced feet at
+    once, and its first milliseconds would be an artefact of that start."""
+    stance = np.ones((q.shape[0], 3))
+    h = grid.step
+    period = max(1, int(round(grid.command_period[0] / h)))
+    actuators.active, actuators.noise = np.zeros(q.shape[0], dtype=int), noise
+    for k in range(int(round(SETTLE_S / h))):
+        if k % period == 0:
+            actuators.issue(0, q, v, noise, hold=True)
+        step = rk4_step(evaluate, q, v, h, actuators, stance, targets)
+        ok = step.stages_finite[:, None] & np.isfinite(step.q) & np.isfinite(step.v)
+        q, v = np.where(ok, step.q, q), np.where(ok, step.v, v)
+        actuators.backlash.advance(actuators.tau0, h)
+    return q, v
+
+
 def _zmp_s(feet: np.ndarray, forces: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
     """The ZMP's line coordinate of each sample on the support line of `legs` (NaN unless two feet)."""
     if len(legs) != 2:
@@ -292,14 +327,18 @@ def _switch(plan: Plan, robots: list[Robot], q: np.ndarray, v: np.ndarray, targe
 
 
 def _torque_command(actuation: Actuation, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray,
-                    gain: np.ndarray) -> np.ndarray:
-    """τ_j = τ_plan − K_j (x_measured − x_plan) per sample, the joint rows of K scaled by the sample's gain error."""
+                    gain: np.ndarray, hold: bool = False) -> np.ndarray:
+    """τ_j = τ_plan − K_j (x_measured − x_plan) per sample, the joint rows of K scaled by the sample's gain error
+    (`hold`: the reference at rest, for the settling before t = 0)."""
     lqr = actuation.lqr
     if not actuation.feedback:
         return np.tile(lqr.tau_ff[j], (q.shape[0], 1))
     measured = np.concatenate([q, v], axis=1)
     measured[:, BASE_DOF:9] += noise
-    return lqr.tau_ff[j] - gain * ((measured - lqr.x_ref[j]) @ lqr.gains[j].T)
+    reference = lqr.x_ref[j].copy()
+    if hold:
+        reference[9:] = 0.0
+    return lqr.tau_ff[j] - gain * ((measured - reference) @ lqr.gains[j].T)
 
 
 def _runs(records: list[tuple], checks: _Checks, dead_after: np.ndarray) -> list[SampleRun]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from tripod_opt.analysis.grip import grip_markdown
+from tripod_opt.outputs.execution_report import execution_markdown
 
 
 def _fmt_list(values, scale=1e3) -> str:
@@ -115,4 +116,6 @@ def report_markdown(summary: dict) -> str:
         d_int = 100 * (o["tau_sq_integral_N2m2s"] / b["tau_sq_integral_N2m2s"] - 1)
         d_peak = 100 * (max(o["peak_abs_tau_Nm"]) / max(b["peak_abs_tau_Nm"]) - 1)
         lines += ["", f"Optimal vs baseline: ∫Στ² dt {d_int:+.1f} %, max peak |τ| {d_peak:+.1f} %."]
+    if summary.get("execution"):
+        lines += ["", execution_markdown(summary["execution"]).rstrip("\n")]
     return "\n".join(lines) + "\n"

@@ -43,14 +43,22 @@ def write_json(path: Path, data: dict) -> None:
     path.write_text(json.dumps(_json_safe(data), indent=2) + "\n")
 
 
+TRAJECTORY_ARRAYS = ("t", "q", "v", "a", "tau", "contact_forces", "footholds", "phase", "swing_leg", "zmp_s")
+
+
+def write_motion(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """An .npz of the trajectory contract (docs/model.md "Outputs"): exactly `TRAJECTORY_ARRAYS`."""
+    if set(arrays) != set(TRAJECTORY_ARRAYS):
+        raise ValueError(f"{path.name}: the trajectory contract's arrays are {TRAJECTORY_ARRAYS}, got {sorted(arrays)}")
+    np.savez_compressed(path, **{name: arrays[name] for name in TRAJECTORY_ARRAYS})
+
+
 def write_trajectory(path: Path, analysis: GaitAnalysis) -> None:
     """`trajectory_<gait>.npz` with the arrays of the contract."""
     tr = analysis.traj
-    np.savez_compressed(
-        path, t=tr.t, q=tr.q, v=tr.v, a=tr.a, tau=analysis.torques.tau,
-        contact_forces=analysis.torques.contact_forces, footholds=tr.footholds, phase=tr.phase,
-        swing_leg=tr.swing_leg, zmp_s=analysis.zmp.s,
-    )
+    write_motion(path, {"t": tr.t, "q": tr.q, "v": tr.v, "a": tr.a, "tau": analysis.torques.tau,
+                        "contact_forces": analysis.torques.contact_forces, "footholds": tr.footholds,
+                        "phase": tr.phase, "swing_leg": tr.swing_leg, "zmp_s": analysis.zmp.s})
 
 
 @contextmanager
@@ -69,7 +77,8 @@ def staged_folder(final: Path):
 
 
 # What a run writes (docs/model.md "Outputs"); anything else in a results folder is the user's.
-PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "*.png", "*.gif")
+PACKAGE_FILES = ("summary.json", "report.md", "run.log", "ipopt.log", "trajectory_*.npz", "execution_*.npz",
+                 "execution_samples.json", "*.png", "*.gif")
 
 
 def written_by_the_package(name: str) -> bool:

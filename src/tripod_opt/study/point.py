@@ -17,7 +17,6 @@ in-plane wrench), which a run does not report.
 from __future__ import annotations
 
 import dataclasses
-import signal
 import time
 import traceback
 from dataclasses import dataclass
@@ -54,16 +53,6 @@ class PointOutcome:
     status: str  # "solved", "unsolved" (IPOPT did not converge: diagnosed), "bad_input", "error"
     record: dict  # JSON-ready: what the table and figures read
     warm: WarmStart | None  # the solution, or the warm start this point inherited when it has none
-
-
-def dask_setup(worker) -> None:
-    """Dask preload hook of the local cluster's workers: Ctrl-C in the terminal reaches the whole process
-    group, but only the client should act on it (it cancels the tasks and closes the cluster); a worker
-    killed by it would only print tracebacks."""
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the worker process's main thread: leave the default
-        pass
 
 
 def _announce(index: int) -> None:

@@ -2,17 +2,17 @@
 
 One code path for both places a study can run: a `LocalCluster` of at most two single-threaded worker
 processes on this machine (the default), or an existing cluster when a scheduler address is given (in the
-study file or on the command line). Workers get plain data (`point.PointTask`) and return plain data
-(`point.PointOutcome`); a point's neighbour is passed as its Dask future, so a child is scheduled as soon as
-its parent is done, on whichever worker is free, and the solution moves between workers, not through files.
-Only the client touches the results folder: it stores each point the moment it finishes (`store`), so an
-interrupted sweep (Ctrl-C) loses only the points that were running, and the next run resumes.
+study file or on the command line); `tripod_opt.cluster` opens either, for the execution's Monte Carlo too.
+Workers get plain data (`point.PointTask`) and return plain data (`point.PointOutcome`); a point's neighbour
+is passed as its Dask future, so a child is scheduled as soon as its parent is done, on whichever worker is
+free, and the solution moves between workers, not through files. Only the client touches the results folder:
+it stores each point the moment it finishes (`store`), so an interrupted sweep (Ctrl-C) loses only the points
+that were running, and the next run resumes.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import logging
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +21,7 @@ from typing import TextIO
 
 import numpy as np
 
+from tripod_opt.cluster import open_client
 from tripod_opt.study.neighbours import plan_parents, run_order
 from tripod_opt.study.point import PROGRESS_TOPIC, PointOutcome, PointTask, run_point
 from tripod_opt.study.progress import FAILED, Progress
@@ -40,19 +41,6 @@ class SweepResult:
     @property
     def failed(self) -> list[int]:
         return [i for i, r in self.records.items() if r["status"] != "solved"]
-
-
-def _open_client(scheduler: str, workers: int):
-    """A Dask client of the scheduler at `scheduler`, or of a new LocalCluster; and the cluster to close."""
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        return Client(scheduler), None
-    # dashboard on any free port (another engineer's cluster may hold the default); preload: workers leave
-    # Ctrl-C to the client (point.dask_setup)
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=logging.ERROR, preload=["tripod_opt.study.point"])
-    return Client(cluster), cluster
 
 
 def _summary_line(point: Point, record: dict) -> str:
@@ -120,7 +108,7 @@ def run_sweep(spec: StudySpec, results_root: Path, scheduler: str | None = None,
     n_workers = min(spec.workers if workers is None else workers, len(todo))
     progress.show(f"{spec.name}: {len(todo)} of {len(points)} points to run on "
                   + (f"the Dask scheduler {address}" if address else f"a local Dask cluster of {n_workers} workers"))
-    client, cluster = _open_client(address, n_workers)
+    client, cluster = open_client(address, n_workers)
     run_id = uuid.uuid4().hex[:8]  # task keys unique per sweep, so a long-lived cluster never mixes two runs
     futures = {}
     try:
