@@ -109,7 +109,7 @@ def assess(plan: Plan, robot: Robot, run: SampleRun, errors: SampleErrors, cfg: 
         "sample": errors.index,
         "success": not events,
         "failure": failure_entry(plan, events[0]) if events else None,
-        "failures": sorted({e.kind for e in events}),
+        "failures": [failure_entry(plan, e) for e in events],  # the first of each kind, in time order
         "min_zmp_margin_m": run.min_zmp_margin_m,
         "grip_need_N": worst_need,
         "peak_grip_utilisation": worst_need / cfg.adhesion_N if cfg.adhesion_N > 0 else np.inf,

@@ -38,7 +38,7 @@ from tripod_opt.execution.lqr import LqrSchedule
 from tripod_opt.execution.plan import Grid, Plan
 from tripod_opt.execution.servo_loop import Backlash, ServoLoop, on_servo_line, servo_torque
 from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics
-from tripod_opt.model.native import ModelBatch, batch_dynamics
+from tripod_opt.model.native import ModelBatch, new_batch_dynamics
 from tripod_opt.model.robot import BASE_DOF, Robot
 
 SETTLE_S = 0.5  # s of the robot settling on its placed feet before t = 0 (`_settle`): the servo poles are
@@ -93,7 +93,7 @@ class RobotsEvaluator:
 
     def __init__(self, robots: list[Robot], omega: float = BAUMGARTE_OMEGA, zeta: float = BAUMGARTE_ZETA):
         self.omega, self.zeta = omega, zeta
-        batches = [batch_dynamics(r) for r in robots]
+        batches = [new_batch_dynamics(r) for r in robots]
         self.batch = ModelBatch(batches) if all(b is not None for b in batches) else None
         self.python = None if self.batch is not None else [Evaluator(r, omega, zeta) for r in robots]
 
@@ -201,6 +201,7 @@ class _Actuators:
         self.rows = np.arange(gain.shape[0])
         self.active = np.zeros(gain.shape[0], dtype=int)  # the command in force (ideal commander: the step)
         self.noise = np.zeros((gain.shape[0], 6))
+        self.holding = False  # settling: the first command as it is at t = 0, at every stage
         self.tau0 = self.saturated0 = np.zeros((gain.shape[0], 6))
 
     def issue(self, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray, hold: bool = False) -> None:
@@ -213,7 +214,7 @@ class _Actuators:
         omega = v[:, BASE_DOF:]
         if act.mode == "position":
             command = (act.command_q[self.active] if act.stage_q is None
-                       else act.stage_q[self.active, (0, 1, 1, 2)[stage]])
+                       else act.stage_q[self.active, 0 if self.holding else (0, 1, 1, 2)[stage]])
             error = command - (q[:, BASE_DOF:] + self.noise)
             tau, saturated = servo_torque(loop, self.gain, error, omega)
         else:
@@ -297,7 +298,7 @@ def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.
     stance = np.ones((q.shape[0], 3))
     h = grid.step
     period = max(1, int(round(grid.command_period[0] / h)))
-    actuators.active, actuators.noise = np.zeros(q.shape[0], dtype=int), noise
+    actuators.active, actuators.noise, actuators.holding = np.zeros(q.shape[0], dtype=int), noise, True
     for k in range(int(round(SETTLE_S / h))):
         if k % period == 0:
             actuators.issue(0, q, v, noise, hold=True)
@@ -305,6 +306,7 @@ def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.
         ok = step.stages_finite[:, None] & np.isfinite(step.q) & np.isfinite(step.v)
         q, v = np.where(ok, step.q, q), np.where(ok, step.v, v)
         actuators.backlash.advance(actuators.tau0, h)
+    actuators.holding = False
     return q, v
 
 

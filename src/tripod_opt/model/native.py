@@ -370,8 +370,13 @@ def batch_dynamics(robot) -> BatchDynamics | None:
     """The library for this robot (built once per robot object), or None where it cannot be used."""
     entry = _BATCH.get(id(robot))
     if entry is None or entry[0] is not robot:
-        pm = SecondOrderInverseDynamics(split_planar_base(robot.model), robot.foot_frame_ids)
-        entry = (robot, BatchDynamics(pm) if pm.exact else None)
+        entry = (robot, new_batch_dynamics(robot))
         _BATCH[id(robot)] = entry
     return entry[1]
+
+
+def new_batch_dynamics(robot) -> BatchDynamics | None:
+    """`batch_dynamics` without the cache, for robots made by the thousand (the execution's error samples)."""
+    pm = SecondOrderInverseDynamics(split_planar_base(robot.model), robot.foot_frame_ids)
+    return BatchDynamics(pm) if pm.exact else None
 
