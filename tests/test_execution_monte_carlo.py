@@ -9,7 +9,7 @@ from execution_cases import grid_of, short_case
 from tripod_opt.checks.simulate import Evaluator
 from tripod_opt.config import RobustnessConfig
 from tripod_opt.execution.errors import draw_errors, perturbed_robot
-from tripod_opt.execution.monte_carlo import ExecutionJob, chunks, run_jobs
+from tripod_opt.execution.monte_carlo import NOMINAL, ExecutionJob, chunks, run_jobs
 from tripod_opt.execution.rollout import RobotsEvaluator
 from tripod_opt.execution.stage import actuation_of
 
@@ -78,6 +78,7 @@ def test_the_records_do_not_depend_on_the_chunks_or_the_workers(jobs):
     assert len({r["min_zmp_margin_m"] for r in alone}) == 4  # the samples differ
 
 
-def test_chunks_cover_every_sample_once():
-    assert chunks(7, 2) == [(0, 1, 2, 3), (4, 5, 6)]
-    assert sum(chunks(260, 2), ()) == tuple(range(260)) and max(len(c) for c in chunks(260, 2)) == 50
+def test_chunks_cover_every_sample_once_the_nominal_in_the_first():
+    assert chunks(7, 2) == [(NOMINAL, 0, 1, 2, 3), (4, 5, 6)]
+    assert chunks(0, 2) == [(NOMINAL,)]
+    assert sum(chunks(260, 2), ()) == (NOMINAL, *range(260)) and max(len(c) for c in chunks(260, 2)) == 51

@@ -34,7 +34,7 @@ def test_the_lqr_holds_the_unstable_swing_over_the_cycle_the_same_plan_open_loop
     open_loop = run_nominal(cfg, robot, plan, actuation_of(with_execution(cfg, feedback=False), robot, plan, grid),
                             grid)
     assert "diverged" not in {e.kind for e in closed.events}
-    assert np.nanmax(joint_error(plan, closed)) < 0.02  # rad, over the whole cycle (torques held 20 ms)
+    assert np.nanmax(joint_error(plan, closed)) < 0.1  # rad, over the whole cycle (torques held 20 ms)
     open_error = joint_error(plan, open_loop)
     first_swing = open_loop.phase == 0
     assert np.nanmax(open_error[first_swing]) > 1.0  # lost within the first swing

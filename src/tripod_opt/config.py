@@ -371,9 +371,11 @@ class ExecutionConfig:
     speed (backlash / ω₀ seconds). 0: none."""
     feedback: bool = True
     """Torque mode: the LQR's feedback on; false: the plan's torques alone (open loop)."""
-    lqr_angle_tolerance_rad: float = 0.01
+    lqr_angle_tolerance_rad: float = 0.1
     """Bryson's rule for the LQR's state weight: an angle or trunk-yaw error of this size (and a trunk position
-    error of this times 0.1 m) costs as much as a torque of `lqr_torque_tolerance_Nm` [rad]."""
+    error of this times 0.1 m) costs as much as a torque of `lqr_torque_tolerance_Nm` [rad]. Stiffer (0.01)
+    tracks closer but yanks a leg lifted from a misplaced foothold back onto the plan, and the ZMP leaves the
+    support line (docs/execution.md "The LQR")."""
     lqr_rate_tolerance_rad_s: float = 0.5
     """The same for the rates [rad/s] (trunk velocity: times 0.1 m)."""
     lqr_torque_tolerance_Nm: float = 0.05

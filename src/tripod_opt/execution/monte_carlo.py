@@ -85,9 +85,11 @@ def run_job(job: ExecutionJob) -> ChunkResult:
 
 
 def chunks(samples: int, workers: int) -> list[tuple[int, ...]]:
-    """Sample indices 0 … samples − 1 in chunks of at most CHUNK_SAMPLES, at least one per worker."""
+    """The nominal execution and sample indices 0 … samples − 1 in chunks of at most CHUNK_SAMPLES (the nominal
+    rides with the first), at least one per worker."""
     size = max(1, min(CHUNK_SAMPLES, -(-samples // max(1, workers))))
-    return [tuple(range(k, min(samples, k + size))) for k in range(0, samples, size)]
+    out = [tuple(range(k, min(samples, k + size))) for k in range(0, samples, size)] or [()]
+    return [(NOMINAL, *out[0]), *out[1:]]
 
 
 def run_jobs(jobs: list[ExecutionJob], workers: int, scheduler: str = "",

@@ -204,10 +204,11 @@ class _Actuators:
         self.holding = False  # settling: the first command as it is at t = 0, at every stage
         self.tau0 = self.saturated0 = np.zeros((gain.shape[0], 6))
 
-    def issue(self, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray, hold: bool = False) -> None:
+    def issue(self, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray, feet: FeetJacobians,
+              stance_legs: tuple[int, ...], hold: bool = False) -> None:
         """Torque mode: command j from the state measured at its start (`hold`: about the plan's pose at rest)."""
         if self.actuation.mode == "torque":
-            self.issued[:, j] = _torque_command(self.actuation, j, q, v, noise, self.gain, hold)
+            self.issued[:, j] = _torque_command(self.actuation, j, q, v, noise, self.gain, feet, stance_legs, hold)
 
     def __call__(self, stage: int, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         act, loop = self.actuation, self.actuation.loop
@@ -245,7 +246,8 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
     delay = np.array([int(round(e.delay_s / grid.step)) for e in errors])
     noise = np.stack([e.noise_rad[:grid.command_t.size] for e in errors])  # (S, N, 6)
     actuators = _Actuators(actuation, np.stack([e.gain_scale for e in errors]), grid.command_t.size)
-    q, v = _settle(evaluate, actuators, grid, q, v, targets, noise[:, 0])
+    feet_jacobians = FeetJacobians(robots)
+    q, v = _settle(evaluate, actuators, grid, q, v, targets, noise[:, 0], feet_jacobians)
     v0 = plan.at(np.array([0.0]), 0)[1][0]  # the cycle starts in motion: the plan's velocity, made consistent
     for s in np.flatnonzero(alive):
         v[s] = plastic_impact(robots[s], q[s], v0, stance_of(plan, 0))
@@ -261,7 +263,7 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
             steps_in_phase = 0
         j = int(grid.step_command[g])
         if g == grid.command_step[j]:
-            actuators.issue(j, q, v, noise[:, j])
+            actuators.issue(j, q, v, noise[:, j], feet_jacobians, legs)
         actuators.active = np.maximum(g - delay, 0) if actuation.stage_q is not None else \
             grid.step_command[np.maximum(g - delay, 0)]
         actuators.noise = noise[:, j]
@@ -290,7 +292,7 @@ def execute(plan: Plan, grid: Grid, actuation: Actuation, robots: list[Robot], e
 
 
 def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.ndarray, v: np.ndarray,
-            targets: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            targets: np.ndarray, noise: np.ndarray, feet_jacobians: FeetJacobians) -> tuple[np.ndarray, np.ndarray]:
     """The robot put on the wall: all three feet pinned where they were placed, the first command held (in
     torque mode re-issued every command period) for SETTLE_S, unchecked; the state it comes to rest in starts
     the cycle. Without it a sample would start where the IK put it, its servos fighting the misplaced feet at
@@ -301,7 +303,7 @@ def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.
     actuators.active, actuators.noise, actuators.holding = np.zeros(q.shape[0], dtype=int), noise, True
     for k in range(int(round(SETTLE_S / h))):
         if k % period == 0:
-            actuators.issue(0, q, v, noise, hold=True)
+            actuators.issue(0, q, v, noise, feet_jacobians, (1, 2, 3), hold=True)
         step = rk4_step(evaluate, q, v, h, actuators, stance, targets)
         ok = step.stages_finite[:, None] & np.isfinite(step.q) & np.isfinite(step.v)
         q, v = np.where(ok, step.q, q), np.where(ok, step.v, v)
@@ -328,19 +330,52 @@ def _switch(plan: Plan, robots: list[Robot], q: np.ndarray, v: np.ndarray, targe
         v[s] = plastic_impact(robots[s], q[s], v[s], stance_of(plan, new))
 
 
+class FeetJacobians:
+    """The (x, y) rows of each sample's feet Jacobians at a measured state, on the sample's own robot."""
+
+    def __init__(self, robots: list[Robot]):
+        self.robots = robots
+        self.data = [r.model.createData() for r in robots]
+
+    def __call__(self, q: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
+        """(S, 2n, 9) for the stance feet `legs`."""
+        out = np.zeros((q.shape[0], 2 * len(legs), 9))
+        for s, (robot, data) in enumerate(zip(self.robots, self.data)):
+            pin.computeJointJacobians(robot.model, data, q[s])
+            pin.updateFramePlacements(robot.model, data)
+            out[s] = np.vstack([pin.getFrameJacobian(robot.model, data, robot.foot_frame_ids[leg - 1],
+                                                     pin.LOCAL_WORLD_ALIGNED)[:2] for leg in legs])
+        return out
+
+
+def on_the_feet_motions(jac: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """The part of each sample's error (S, 9) that the pinned feet allow: e − J⁺J e, J⁺ = Jᵀ(JJᵀ)⁻¹ (the
+    projection onto the null space of the feet's Jacobian, as constraint-consistent controllers do: Mistry &
+    Righetti, "Operational space control of constrained and underactuated systems", RSS 2011)."""
+    jjt = jac @ jac.transpose(0, 2, 1)
+    normal = np.linalg.solve(jjt, (jac @ error[:, :, None]))
+    return error - (jac.transpose(0, 2, 1) @ normal)[:, :, 0]
+
+
 def _torque_command(actuation: Actuation, j: int, q: np.ndarray, v: np.ndarray, noise: np.ndarray,
-                    gain: np.ndarray, hold: bool = False) -> np.ndarray:
-    """τ_j = τ_plan − K_j (x_measured − x_plan) per sample, the joint rows of K scaled by the sample's gain error
+                    gain: np.ndarray, feet: FeetJacobians, stance_legs: tuple[int, ...],
+                    hold: bool = False) -> np.ndarray:
+    """τ_j = τ_plan − K_j δx per sample, δx = x_measured − x_plan restricted to the motions the sample's pinned
+    feet allow (`on_the_feet_motions`: the rest no torque can correct, and fed back it would only push the feet
+    against the wall, a misplaced foot most of all), the joint rows of K scaled by the sample's gain error
     (`hold`: the reference at rest, for the settling before t = 0)."""
     lqr = actuation.lqr
     if not actuation.feedback:
         return np.tile(lqr.tau_ff[j], (q.shape[0], 1))
-    measured = np.concatenate([q, v], axis=1)
-    measured[:, BASE_DOF:9] += noise
+    measured_q = q.copy()
+    measured_q[:, BASE_DOF:] += noise
     reference = lqr.x_ref[j].copy()
     if hold:
         reference[9:] = 0.0
-    return lqr.tau_ff[j] - gain * ((measured - reference) @ lqr.gains[j].T)
+    jac = feet(measured_q, stance_legs)
+    error = np.concatenate([on_the_feet_motions(jac, measured_q - reference[:9]),
+                            on_the_feet_motions(jac, v - reference[9:])], axis=1)
+    return lqr.tau_ff[j] - gain * (error @ lqr.gains[j].T)
 
 
 def _runs(records: list[tuple], checks: _Checks, dead_after: np.ndarray) -> list[SampleRun]:

@@ -195,14 +195,13 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
         f"{e.command_period_s * 1e3:g} ms" + (f"; designing the LQR along {', '.join(plans)}" if e.mode == "torque"
                                                else ""))
     jobs = []
+    workers = r.workers if workers is None else workers
     for name, plan in plans.items():
         grid = grids[name]
         common = dict(plan=plan, grid=grid, actuation=actuation_of(cfg, robot, plan, grid),
                       urdf=str(robot.urdf_path), armature_kgm2=e.armature_kgm2, robustness=r, grip=cfg.grip,
                       record_every=max(1, int(round(cfg.output.dt_s / grid.step))), max_saturation_s=e.max_saturation_s)
-        jobs.append(ExecutionJob(samples=(NOMINAL,), **common))
-        jobs += [ExecutionJob(samples=chunk, **common) for chunk in chunks(r.samples, r.workers)] if r.samples else []
-    workers = r.workers if workers is None else workers
+        jobs += [ExecutionJob(samples=chunk, **common) for chunk in chunks(r.samples, workers)]
     if r.samples:
         log(f"execution: {r.samples} model-error samples × {len(plans)} gaits (seed {r.seed}) in {len(jobs)} chunks on "
             + (f"the Dask scheduler {r.scheduler}" if r.scheduler else f"{workers} worker(s)"))
@@ -214,7 +213,7 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
     summary["gaits"] = {name: gait_summary(g.records, g.nominal_record, cfg.grip.adhesion_N)
                         for name, g in gaits.items()}
     if r.samples:
-        sample_time = sum(c.elapsed_s for c in results if c.samples != (NOMINAL,)) / (r.samples * len(plans))
+        sample_time = sum(c.elapsed_s for c in results) / ((r.samples + 1) * len(plans))  # the nominal is one more
         summary.update(wall_time_s=wall, worker_time_per_sample_s=sample_time, workers=workers)
         if {"baseline", "optimal"} <= set(gaits):
             summary["paired"] = _paired(gaits["baseline"].records, gaits["optimal"].records)
@@ -231,11 +230,15 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
 
 
 def _gather(plan: Plan, parts: list[ChunkResult]) -> GaitExecution:
-    nominal = next(c for c in parts if c.samples == (NOMINAL,))
-    sampled = sorted((c for c in parts if c.samples != (NOMINAL,)), key=lambda c: c.samples[0])
-    records = [rec for c in sampled for rec in c.records]
-    tracking = np.concatenate([c.tracking_error_rad for c in sampled]) if sampled else np.zeros((0, nominal.t.size))
-    worst = min(sampled, key=lambda c: min(rec["min_zmp_margin_m"] for rec in c.records)) if sampled else None
-    return GaitExecution(plan, nominal.nominal, nominal.records[0], records, nominal.t, tracking,
-                         nominal.tracking_error_rad[0], None if worst is None else worst.worst,
+    """One gait's chunks, in sample order (the nominal first, in the first chunk)."""
+    parts = sorted(parts, key=lambda c: c.samples[0])
+    first = parts[0]
+    nominal = first.samples.index(NOMINAL)
+    rows = [(c, i) for c in parts for i, k in enumerate(c.samples) if k != NOMINAL]
+    records = [c.records[i] for c, i in rows]
+    tracking = np.stack([c.tracking_error_rad[i] for c, i in rows]) if rows else np.zeros((0, first.t.size))
+    worst = min((c for c in parts if c.worst is not None), key=lambda c: c.records[c.samples.index(c.worst_sample)]
+                ["min_zmp_margin_m"], default=None)
+    return GaitExecution(plan, first.nominal, first.records[nominal], records, first.t, tracking,
+                         first.tracking_error_rad[nominal], None if worst is None else worst.worst,
                          None if worst is None else worst.worst_sample)

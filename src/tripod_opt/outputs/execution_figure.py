@@ -67,7 +67,7 @@ def plot_tracking(path: Path, result: ExecutionResult) -> Path:
                 label=f"{name}: no model error")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("largest joint error |q − q_plan| (mrad)")
-    ax.set_yscale("log")
+    ax.set_ylim(bottom=0.0)
     ax.set_title("tracking error over the cycle")
     ax.legend(fontsize=8)
     return save_figure(fig, path)

@@ -8,7 +8,8 @@ any error become a record with that status and message, so one point never stops
 
 Each gait's record has the entries a run writes to summary.json (`gait_summary`, `servo`, `grip` from the
 point's `[grip]`) and `grip_free_shear`: the least adhesion with the shear free (any split that balances the
-in-plane wrench), which a run does not report.
+in-plane wrench), which a run does not report. With `[execution]` on, `execution` is the optimum's execution
+and Monte Carlo, run in the point's own process.
 
 `solve_point` is the one place that solves a point's OCP given an optional warm start; a faster solver
 (one built once per NLP shape and re-used with new parameter values) slots in there.
@@ -26,6 +27,7 @@ from tripod_opt.analysis.grip import grip_entry, least_adhesion_by_phase, least_
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
 from tripod_opt.config import Config, ConfigError
+from tripod_opt.execution.stage import execute_gaits
 from tripod_opt.experiment import Log, OptimalRun, Prepared, prepare, run_optimal
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.motion.baseline import baseline_trajectory
@@ -92,6 +94,15 @@ def _free_shear(cfg: Config, prep: Prepared, gait: Gait, analysis: GaitAnalysis)
             "least_adhesion_by_phase_N": least_adhesion_by_phase(gait, analysis.traj, least)}
 
 
+def _execution(cfg: Config, prep: Prepared, optimal: OptimalRun, log: Log) -> dict | None:
+    """With `[execution]` on, the optimum's execution (and its samples, in this worker's process): the
+    `execution` entry a run writes to summary.json, for the optimum alone (the baseline does not change along a
+    study's axes)."""
+    if cfg.execution.mode == "off" or optimal.analysis is None:
+        return None
+    return execute_gaits(cfg, prep.robot, {"optimal": (prep.gait, optimal.analysis)}, log, workers=1).summary
+
+
 def _gait_entries(cfg: Config, prep: Prepared, optimal: OptimalRun) -> dict:
     traj = baseline_trajectory(prep.robot, prep.baseline_gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction,
                                cfg.output.dt_s)
@@ -127,6 +138,9 @@ def run_point(task: PointTask, parent: PointOutcome | WarmStart | None = None) -
         record["warm_start"] = {"from_point": None if mode == "none" else warm.from_point,
                                 "from_config_hash": None if mode == "none" else warm.from_key, "mode": mode}
         record["gaits"] = _gait_entries(cfg, prep, optimal)
+        execution = _execution(cfg, prep, optimal, log)
+        if execution is not None:
+            record["execution"] = execution
         if optimal.solved:
             status = "solved"
             own = warm_start_of(task.index, task.key, optimal.result, optimal.analysis.traj, prep.gait)

@@ -66,6 +66,10 @@ METRICS = {
     **{f"least_adhesion_swing{k}_N": Metric(f"optimum: least F_adh in the swing of leg {k}", "N", 1.0)
        for k in (1, 2, 3)},
     "least_adhesion_transfer_N": Metric("optimum: least F_adh in the transfer phases", "N", 1.0),
+    "execution_success_rate": Metric("optimum executed: samples that succeed", "–", 1.0),
+    "execution_adhesion_95pct_N": Metric("optimum executed: F_adh for 95 % success", "N", 1.0),
+    "execution_median_min_zmp_margin_m": Metric("optimum executed: median smallest ZMP margin", "mm", 1e3),
+    "execution_median_grip_utilisation": Metric("optimum executed: median peak grip utilisation", "–", 1.0),
     "cycle_s": Metric("cycle time", "s", 1.0),
     "stride_m": Metric("stride", "mm", 1e3),
     "climb_speed_m_s": Metric("climbing speed", "mm/s", 1e3),
@@ -157,11 +161,27 @@ def row_of(record: dict) -> dict[str, Any]:
     row["baseline_servo_pass"] = _get(base, "servo", "all_pass")
     for prefix, entry, legs in (("", opt, "swing_leg_of_phase"), ("baseline_", base, "baseline_swing_leg_of_phase")):
         row.update(grip_columns(entry, record.get(legs, {}), prefix))
+    row.update(execution_columns(_get(record, "execution", "gaits", "optimal")))
     row["starts"] = (_get(starts, "count") or 1) if opt else None
     row["starts_reached_best"] = _get(starts, "reached_best")
     row["best_start"] = _get(starts, "best") or ""
     row["message"] = record.get("message", "")
     return row
+
+
+def execution_columns(entry: dict | None) -> dict[str, Any]:
+    """The optimum's execution Monte Carlo (`execution.stage.gait_summary`); all None without one."""
+    common = _get(entry, "commonest_failure")
+    adhesion = _get(entry, "adhesion_for_95pct_N")
+    return {
+        "execution_samples": _get(entry, "samples"),
+        "execution_success_rate": _get(entry, "success_rate"),
+        "execution_commonest_failure": (common or {}).get("kind", "none") if isinstance(entry, dict) else None,
+        "execution_adhesion_95pct_N": (math.inf if adhesion is None else adhesion) if isinstance(entry, dict) else None,
+        "execution_median_min_zmp_margin_m": _get(entry, "min_zmp_margin_m", "median"),
+        "execution_median_grip_utilisation": _get(entry, "peak_grip_utilisation", "median"),
+        "execution_nominal_success": _get(entry, "nominal", "success"),
+    }
 
 
 def _least(value: Any) -> float:
