@@ -57,7 +57,8 @@ class ChunkResult:
     worst: SampleRun | None  # the sample (not nominal) with the smallest min ZMP margin
     worst_sample: int | None
     nominal: SampleRun | None
-    elapsed_s: float
+    elapsed_s: float  # wall time of the job on its worker
+    cpu_s: float  # CPU time of the worker process for the job (what a loaded machine does not stretch)
 
 
 @functools.lru_cache(maxsize=4)
@@ -68,7 +69,7 @@ def execution_robot(urdf: str, armature_kgm2: float) -> Robot:
 
 def run_job(job: ExecutionJob) -> ChunkResult:
     """Execute and judge the job's samples (module docstring)."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     robot = execution_robot(job.urdf, job.armature_kgm2)
     commands = job.grid.command_t.size
     errors = [no_errors(commands) if k == NOMINAL else draw_errors(job.robustness, k, commands) for k in job.samples]
@@ -81,7 +82,7 @@ def run_job(job: ExecutionJob) -> ChunkResult:
     return ChunkResult(job.plan.name, job.samples, [o.record for o in outcomes], runs[0].t,
                        np.stack([o.tracking_error_rad for o in outcomes]), np.stack([o.grip_need_N for o in outcomes]),
                        None if worst is None else runs[worst], None if worst is None else job.samples[worst],
-                       nominal[0] if nominal else None, time.perf_counter() - start)
+                       nominal[0] if nominal else None, time.perf_counter() - start, time.process_time() - cpu)
 
 
 def chunks(samples: int, workers: int) -> list[tuple[int, ...]]:

@@ -213,15 +213,18 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
     summary["gaits"] = {name: gait_summary(g.records, g.nominal_record, cfg.grip.adhesion_N)
                         for name, g in gaits.items()}
     if r.samples:
-        sample_time = sum(c.elapsed_s for c in results) / ((r.samples + 1) * len(plans))  # the nominal is one more
-        summary.update(wall_time_s=wall, worker_time_per_sample_s=sample_time, workers=workers)
+        count = (r.samples + 1) * len(plans)  # the nominal executions are one more sample each
+        sample_time = sum(c.elapsed_s for c in results) / count
+        summary.update(wall_time_s=wall, worker_time_per_sample_s=sample_time, workers=workers,
+                       cpu_time_per_sample_s=sum(c.cpu_s for c in results) / count)
         if {"baseline", "optimal"} <= set(gaits):
             summary["paired"] = _paired(gaits["baseline"].records, gaits["optimal"].records)
         for name, entry in summary["gaits"].items():
             log(f"execution of the {name}: {entry['successes']} of {entry['samples']} samples succeed "
                 f"({100 * entry['success_rate']:.1f} %), commonest first failure: "
                 + (entry["commonest_failure"]["kind"] if entry["commonest_failure"] else "none"))
-        log(f"execution: {wall:.1f} s wall, {sample_time:.3f} s of worker time per sample and gait")
+        log(f"execution: {wall:.1f} s wall, {sample_time:.3f} s of worker time per sample and gait "
+            f"({summary['cpu_time_per_sample_s']:.3f} s of CPU)")
     for name, g in gaits.items():
         failure = g.nominal_record["failure"]
         log(f"execution of the {name}, nominal: " + ("succeeds" if failure is None else
