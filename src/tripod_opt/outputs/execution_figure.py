@@ -17,7 +17,7 @@ import numpy as np
 from tripod_opt.execution.stage import ExecutionResult
 from tripod_opt.outputs.drawing import gait_colour, new_figure, save_figure
 
-MARGIN_RANGE_MM = (-20.0, 20.0)
+MARGIN_RANGE_MM = (-100.0, 20.0)
 UTILISATION_RANGE = (0.0, 3.0)
 
 
