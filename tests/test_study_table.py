@@ -155,3 +155,20 @@ def test_the_columns_read_the_entry_a_run_writes():
     assert cols["point_feet_least_adhesion_N"] == math.inf
     assert 0.3 < cols["max_required_pull_N"] < 0.45 and cols["required_pull_foot3_N"] == 0.0
     assert 0 < cols["min_cop_margin_m"] < cfg.grip.radius_m
+
+
+def test_the_execution_columns_read_the_optimum_s_monte_carlo():
+    """A point executed with samples: its success rate, commonest failure and the adhesion for 95 % (null in the
+    record: no adhesion suffices, infinite in the table); a point without an execution leaves them empty."""
+    record = _record(0, 0.01)
+    record["execution"] = {"gaits": {"optimal": {
+        "nominal": {"success": True}, "samples": 100, "successes": 97, "success_rate": 0.97,
+        "commonest_failure": {"kind": "zmp", "samples": 3, "what": "…"}, "adhesion_for_95pct_N": None,
+        "min_zmp_margin_m": {"p5": 0.001, "median": 0.006, "p95": 0.011, "finite": 100},
+        "peak_grip_utilisation": {"p5": 0.6, "median": 0.7, "p95": 0.9, "finite": 100}}}}
+    row = row_of(record)
+    assert row["execution_success_rate"] == 0.97 and row["execution_commonest_failure"] == "zmp"
+    assert row["execution_adhesion_95pct_N"] == math.inf and row["execution_median_min_zmp_margin_m"] == 0.006
+    assert row["execution_nominal_success"] is True
+    empty = row_of(_record(1, 0.01))
+    assert empty["execution_success_rate"] is None and empty["execution_commonest_failure"] is None

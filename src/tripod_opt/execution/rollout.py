@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.analysis.stability import zmp_on_support_line
+from tripod_opt.analysis.stability import ZmpOnLine, zmp_on_support_line
 from tripod_opt.checks.simulate import BAUMGARTE_OMEGA, BAUMGARTE_ZETA, Evaluator, rk4_step
 from tripod_opt.execution.errors import SampleErrors
 from tripod_opt.execution.lqr import LqrSchedule
@@ -167,11 +167,9 @@ class _Checks:
              stance_legs: tuple[int, ...], saturated: np.ndarray, limit_s: float) -> np.ndarray:
         """Check the state at the start of step g; returns the ZMP s (S,) (NaN outside swing)."""
         t, phase, h = float(self.grid.step_t[g]), int(self.grid.step_phase[g]), float(self.grid.step_h[g])
-        s_line = np.full(q.shape[0], np.nan)
-        if len(stance_legs) == 2:
-            a, b = stance_legs[0] - 1, stance_legs[1] - 1
-            z = zmp_on_support_line(feet[:, a], feet[:, b], forces[:, a], forces[:, b])
-            s_line = z.s
+        z = _zmp(feet, forces, stance_legs)
+        s_line = np.full(q.shape[0], np.nan) if z is None else z.s
+        if z is not None:
             margin = np.where(alive, z.margin_m, np.inf)
             self.min_margin = np.minimum(self.min_margin, margin)
             for s in np.flatnonzero(margin < 0.0):
@@ -312,12 +310,18 @@ def _settle(evaluate: RobotsEvaluator, actuators: _Actuators, grid: Grid, q: np.
     return q, v
 
 
-def _zmp_s(feet: np.ndarray, forces: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
-    """The ZMP's line coordinate of each sample on the support line of `legs` (NaN unless two feet)."""
+def _zmp(feet: np.ndarray, forces: np.ndarray, legs: tuple[int, ...]) -> ZmpOnLine | None:
+    """The ZMP of each sample on the support line of the stance feet `legs` (None unless two feet)."""
     if len(legs) != 2:
-        return np.full(feet.shape[0], np.nan)
+        return None
     a, b = legs[0] - 1, legs[1] - 1
-    return zmp_on_support_line(feet[:, a], feet[:, b], forces[:, a], forces[:, b]).s
+    return zmp_on_support_line(feet[:, a], feet[:, b], forces[:, a], forces[:, b])
+
+
+def _zmp_s(feet: np.ndarray, forces: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
+    """The ZMP's line coordinate of each sample (NaN unless two stance feet)."""
+    z = _zmp(feet, forces, legs)
+    return np.full(feet.shape[0], np.nan) if z is None else z.s
 
 
 def _switch(plan: Plan, robots: list[Robot], q: np.ndarray, v: np.ndarray, targets: np.ndarray, alive: np.ndarray,
