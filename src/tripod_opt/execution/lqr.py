@@ -2,21 +2,23 @@
 
 At each command j of the grid the constrained dynamics are linearised about the plan's state and torques,
 ẋ = A_j x + B_j τ with x = (q, v) (`linearise`, Pinocchio's derivatives), and discretised exactly for the torque
-held over the command period T_j (zero-order hold, Franklin, Powell & Workman, "Digital Control of Dynamic
-Systems", §4.3.3): exp([[A, B], [0, 0]] T) = [[Φ, Γ], [0, I]]. The discrete Riccati recursion (Anderson & Moore,
-"Optimal Control: Linear Quadratic Methods", ch. 2)
+held over the command period T_j (zero-order hold, by one matrix exponential: Van Loan, "Computing integrals
+involving the matrix exponential", IEEE TAC 1978): exp([[A, B], [0, 0]] T) = [[Φ, Γ], [0, I]]. The discrete
+Riccati recursion (Anderson & Moore, "Optimal Control: Linear Quadratic Methods", 1990)
 
     K_j = (R + Γ_jᵀ P_{j+1} Γ_j)⁻¹ Γ_jᵀ P_{j+1} Φ_j,    P_j = Q + Φ_jᵀ P_{j+1} (Φ_j − Γ_j K_j)
 
 runs backwards over the cycle twice, the second pass ending on the first pass's P_0: the gait is periodic, so
-the gains at the end of the cycle are those of a robot that goes on climbing. The weights follow Bryson's rule,
-Q = diag(1/x_tol²), R = diag(1/τ_tol²) (`execution.lqr_*_tolerance_*`; the trunk's position and velocity
-tolerances are the angle's and the rate's times 0.1 m, the robot's size). The command is
+the gains at the end of the cycle are those of a robot that goes on climbing. The weights follow Bryson's rule
+(Bryson & Ho, "Applied Optimal Control", 1975), Q = diag(1/x_tol²), R = diag(1/τ_tol²)
+(`execution.lqr_*_tolerance_*`; the trunk's position and velocity tolerances are the angle's and the rate's
+times 0.1 m, the robot's size). The command is
 
-    τ_j = τ_plan(t_j) − K_j (x_measured(t_j) − x_plan(t_j)),
+    τ_j = τ_plan(t_j) − K_j δx_j,   δx_j = x_measured(t_j) − x_plan(t_j) on the motions the pinned feet allow
 
-held until the next command. The feet's constraint directions are not controllable (the Baumgarte terms
-pull them back whatever τ does), but they are stable, which is all the recursion needs.
+(`rollout.on_the_feet_motions`), held until the next command. The feet's constraint directions are not
+controllable (the Baumgarte terms pull them back whatever τ does), but they are stable, which is all the
+recursion needs.
 """
 
 from __future__ import annotations

@@ -114,7 +114,7 @@ def _feet(robot: Robot, data: pin.Data, q: np.ndarray) -> np.ndarray:
 
 def plastic_impact(robot: Robot, q: np.ndarray, v: np.ndarray, legs: tuple[int, ...]) -> np.ndarray:
     """v⁺ = v − M⁻¹Jᵀ(JM⁻¹Jᵀ)⁻¹J v: the velocity after the feet `legs` are stopped by a plastic contact
-    (Featherstone, "Rigid Body Dynamics Algorithms", §11.4: the impulse that zeroes their velocity)."""
+    (the impulse that zeroes their velocity; Featherstone, "Rigid Body Dynamics Algorithms", 2008, ch. 11)."""
     model = robot.model
     data = model.createData()
     mass = pin.crba(model, data, q)

@@ -195,7 +195,7 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
         f"{e.command_period_s * 1e3:g} ms" + (f"; designing the LQR along {', '.join(plans)}" if e.mode == "torque"
                                                else ""))
     jobs = []
-    workers = r.workers if workers is None else workers
+    workers = 1 if not r.samples else r.workers if workers is None else workers  # a cluster only for samples
     for name, plan in plans.items():
         grid = grids[name]
         common = dict(plan=plan, grid=grid, actuation=actuation_of(cfg, robot, plan, grid),
@@ -206,7 +206,7 @@ def execute_gaits(cfg: Config, plan_robot: Robot, runs: dict[str, tuple[Gait, Ga
         log(f"execution: {r.samples} model-error samples × {len(plans)} gaits (seed {r.seed}) in {len(jobs)} chunks on "
             + (f"the Dask scheduler {r.scheduler}" if r.scheduler else f"{workers} worker(s)"))
     start = time.perf_counter()
-    results = run_jobs(jobs, workers, r.scheduler, log)
+    results = run_jobs(jobs, workers, r.scheduler if r.samples else "", log)
     wall = time.perf_counter() - start
     gaits = {name: _gather(plans[name], [c for c in results if c.gait == name]) for name in plans}
     summary = _settings(cfg, robot, grids)
