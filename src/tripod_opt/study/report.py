@@ -50,6 +50,20 @@ def study_markdown(spec: StudySpec, rows: list[dict[str, Any]], fronts: list[Fro
                      f" | {_fmt(r['zmp_min_margin_m'], 1e3, '.2f')} | {_fmt(r['least_adhesion_N'], 1, '.4g')}"
                      f" | {_fmt(r['verification_held'])}"
                      f" | {start} | {_fmt(r['iterations'])} | {_fmt(r['solve_time_s'], 1, '.1f')} |")
+    executed = [r for r in rows if r.get("execution_samples")]
+    if executed:
+        lines += ["", "The optimum executed (docs/execution.md), on the same samples at every point:", "",
+                  "| point | " + " | ".join(axes) + " | samples | success | commonest first failure | "
+                  "F_adh for 95 % (N) | median peak grip utilisation | nominal |",
+                  "|---:|" + "---|" * len(axes) + "---:|---:|---|---:|---:|---|"]
+        for r in executed:
+            need = r["execution_adhesion_95pct_N"]
+            lines.append(f"| {r['point']} | " + " | ".join(format_value(r[a]) for a in axes)
+                         + f" | {r['execution_samples']} | {_fmt(r['execution_success_rate'], 100, '.0f')} %"
+                         f" | {r['execution_commonest_failure']} | "
+                         + ("not reachable" if need == float("inf") else _fmt(need, 1, ".3g"))
+                         + f" | {_fmt(r['execution_median_grip_utilisation'], 1, '.2f')}"
+                         f" | {'succeeds' if r['execution_nominal_success'] else 'fails'} |")
     for front in fronts:
         lines += ["", f"Pareto front of {front.x} and {front.y}: points "
                   + ", ".join(str(k) for k in front.points) + "."]
