@@ -1,13 +1,14 @@
 """What the execution costs: the time per sample, and which model error makes the samples fail.
 
-Run: `.venv/bin/python benchmarks/execution.py` (`--samples N`, default 200; `--errors K`: also the per-error
-table with K samples each, default 0: skipped; `--steps`: also the nominal executions at 2, 1 and 0.5 ms).
+Run: `.venv/bin/python benchmarks/execution.py` (`--samples N`, default 200, 0 skips section 3; `--errors K`:
+also the per-error table with K samples each, default 0: skipped; `--steps`: also the nominal executions at 2, 1
+and 0.5 ms).
 
 0. The position servos' fastest closed-loop poles, with and without the rotor inertia (what sets the RK4 step).
 1. The plans: the baseline and the headline optimum of `experiments/robust_gait.toml` (IPOPT, a few seconds).
-2. One chunk of 50 samples of each gait in this process (`execution.monte_carlo.run_job`): the worker time per
-   sample and gait, and how it splits between the integration (`rollout.execute`) and the verdicts (the grip
-   analysis at every record, `outcome.assess`).
+2. One chunk of 50 samples of each gait in this process, as a worker runs it: the time per sample and gait, and
+   how it splits between the integration (`rollout.execute`) and the verdicts (the grip analysis at every
+   record, `outcome.assess`).
 3. The experiment's Monte Carlo as a run does it (`execution.stage.execute_gaits`): N samples × 2 gaits on a
    local Dask cluster of `robustness.workers` (2) processes; the wall time, to be compared with the issue's
    target of 200 samples × 2 gaits in 3 minutes on 2 cores, and the worker time per sample and gait.
@@ -30,8 +31,10 @@ from pathlib import Path
 
 from tripod_opt.analysis.metrics import analyse_gait
 from tripod_opt.config import load_config, replace_section
-from tripod_opt.execution.monte_carlo import ExecutionJob, run_job
+from tripod_opt.execution.errors import draw_errors, perturbed_robot
+from tripod_opt.execution.outcome import assess
 from tripod_opt.execution.plan import Plan, execution_grid
+from tripod_opt.execution.rollout import execute
 from tripod_opt.execution.stage import actuation_of, execute_gaits, robot_of
 from tripod_opt.experiment import Log, prepare, run_optimal
 from tripod_opt.motion.baseline import baseline_trajectory
@@ -97,20 +100,24 @@ def step_convergence(cfg, prep, runs) -> None:
 
 
 def chunk_time(cfg, prep, runs) -> None:
-    print("\n2. one chunk of 50 samples in this process")
+    print("\n2. one chunk of 50 samples in this process: the integration, then the verdicts")
     robot = robot_of(cfg, prep.robot)
     for name, (gait, analysis) in runs.items():
         plan = Plan.of(name, gait, analysis)
         grid = execution_grid(gait, cfg.execution.command_period_s, cfg.execution.dt_s)
-        job = ExecutionJob(plan, grid, actuation_of(cfg, robot, plan, grid), str(robot.urdf_path),
-                           cfg.execution.armature_kgm2, cfg.robustness, cfg.grip,
-                           max(1, int(round(cfg.output.dt_s / grid.step))), cfg.execution.max_saturation_s,
-                           tuple(range(50)))
-        start = time.perf_counter()
-        result = run_job(job)
-        total = time.perf_counter() - start
-        print(f"   {name:9s}: {total:6.2f} s wall, {total / 50:.3f} s per sample, {result.cpu_s / 50:.3f} s of CPU "
-              f"({grid.steps} RK4 steps of {grid.step * 1e3:g} ms, {result.t.size} records checked)")
+        record_every = max(1, int(round(cfg.output.dt_s / grid.step)))
+        actuation = actuation_of(cfg, robot, plan, grid)
+        errors = [draw_errors(cfg.robustness, k, grid.command_t.size) for k in range(50)]
+        robots = [perturbed_robot(robot, e) for e in errors]
+        start, cpu = time.perf_counter(), time.process_time()
+        executed = execute(plan, grid, actuation, robots, errors, record_every, cfg.execution.max_saturation_s)
+        middle = time.perf_counter()
+        for r, run, e in zip(robots, executed, errors):
+            assess(plan, r, run, e, cfg.grip)
+        end, cpu_end = time.perf_counter(), time.process_time()
+        print(f"   {name:9s}: {(end - start) / 50:.3f} s per sample ({(cpu_end - cpu) / 50:.3f} s of CPU): "
+              f"integration {(middle - start) / 50:.3f} s, verdicts with the grip {(end - middle) / 50:.3f} s "
+              f"({grid.steps} RK4 steps of {grid.step * 1e3:g} ms, {executed[0].t.size} records checked)")
 
 
 def monte_carlo(cfg, prep, runs, samples: int) -> None:
@@ -161,6 +168,7 @@ def main() -> None:
     print(f"load average at the start: {os.getloadavg()}")
     cfg = load_config(EXPERIMENT)
     cfg = replace_section(cfg, "output", simulate=False, figures=False, animation=False)
+    cfg = replace_section(cfg, "ocp", ipopt={**cfg.ocp.ipopt, "print_level": 0})
     start = time.perf_counter()
     prep, runs = plans(cfg)
     print(f"1. plans: {time.perf_counter() - start:.1f} s")
@@ -168,7 +176,8 @@ def main() -> None:
     if args.steps:
         step_convergence(cfg, prep, runs)
     chunk_time(cfg, prep, runs)
-    monte_carlo(cfg, prep, runs, args.samples)
+    if args.samples:
+        monte_carlo(cfg, prep, runs, args.samples)
     if args.errors:
         per_error(cfg, args.errors)
     print(f"\nload average at the end: {os.getloadavg()}")
