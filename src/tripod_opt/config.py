@@ -353,7 +353,7 @@ class ExecutionConfig:
     dominates the links' own inertia about the joints and sets how fast the servo loop is."""
     dt_s: float = 2e-3
     """RK4 step of the execution [s]; each command period is split into whole steps of at most this. The servo
-    loop's fastest poles are near 170 rad/s with the default armature (docs/execution.md "Integration")."""
+    loop's fastest poles are near 170 rad/s with the default armature (docs/execution.md "The model")."""
     command_period_s: float = 0.02
     """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update.
     0: an ideal commander, the plan itself at every RK4 stage (torque mode: the LQR at every step)."""
@@ -362,7 +362,7 @@ class ExecutionConfig:
     `[servo]` line) or "p" (τ = K_p e)."""
     proportional_band_rad: float = 0.07
     """Angle error at which the position servo gives its stall torque: K_p = τ_s / band [rad]. Not on the SG90's
-    datasheet: an assumption (docs/execution.md "Gains"), spread by `robustness.servo_gain_pct`."""
+    datasheet: an assumption (docs/execution.md "The position servo"), spread by `robustness.servo_gain_pct`."""
     dead_band_rad: float = 0.0157
     """Angle errors below this give no torque [rad]: the SG90 datasheet's 10 µs dead band of its 1000 µs for 180°
     pulse range is 1.8° wide, ±0.9°."""
@@ -375,7 +375,7 @@ class ExecutionConfig:
     """Bryson's rule for the LQR's state weight: an angle or trunk-yaw error of this size (and a trunk position
     error of this times 0.1 m) costs as much as a torque of `lqr_torque_tolerance_Nm` [rad]. Stiffer (0.01)
     tracks closer but yanks a leg lifted from a misplaced foothold back onto the plan, and the ZMP leaves the
-    support line (docs/execution.md "The LQR")."""
+    support line (docs/execution.md "Torque control: the LQR along the plan")."""
     lqr_rate_tolerance_rad_s: float = 0.5
     """The same for the rates [rad/s] (trunk velocity: times 0.1 m)."""
     lqr_torque_tolerance_Nm: float = 0.05
@@ -386,7 +386,7 @@ class ExecutionConfig:
 
 @dataclass(frozen=True)
 class RobustnessConfig:
-    """A Monte Carlo of model errors on the execution (docs/execution.md "Error model"): needs `execution.mode`.
+    """A Monte Carlo of model errors on the execution (docs/execution.md "The error model"): needs `execution.mode`.
     Each sample draws every error once, uniformly in ± the bound (the delay in [0, bound]), from the seed alone."""
 
     samples: int = 0
