@@ -1,4 +1,4 @@
-"""The model-error samples of `[robustness]` (docs/execution.md "Error model") and the robots they describe.
+"""The model-error samples of `[robustness]` (docs/execution.md "The error model") and the robots they describe.
 
 Sample k draws, from its own generator `default_rng(SeedSequence(seed, spawn_key=(k,)))` and in a fixed order,
 every error once: a function of (seed, k) alone, so a sample is the same whichever worker runs it, in whatever
