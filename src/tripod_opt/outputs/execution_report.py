@@ -21,6 +21,13 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
 
 
+def _margin_mm(x: float | None) -> str:
+    """A ZMP margin in mm; beyond a metre outside the line (the resultant nearly along it) only that is said."""
+    if x is None:
+        return "—"
+    return f"{x * 1e3:.2f}" if x > -1.0 else "< −1000"
+
+
 def execution_markdown(entry: dict) -> str:
     """The execution paragraph: the nominal verdict of each gait, and the Monte Carlo's rates and failures."""
     lines = ["## Execution", ""]
@@ -53,7 +60,7 @@ def execution_markdown(entry: dict) -> str:
             need = g["adhesion_for_95pct_N"]
             lines.append(f"| `{name}` | {g['successes']} / {g['samples']} ({_pct(g['success_rate'])}) | "
                          + (f"{common['kind']} ({common['samples']})" if common else "none") + " | "
-                         + ("—" if margin is None else f"{margin * 1e3:.2f}") + " | "
+                         + _margin_mm(margin) + " | "
                          + ("—" if grip is None else f"{grip:.2f}") + " | "
                          + ("not reachable" if need is None or need == float("inf") else f"{need:.2f}") + " |")
         if "paired" in entry:
