@@ -419,6 +419,83 @@ class ServoConfig:
 
 
 @dataclass(frozen=True)
+class ExecutionConfig:
+    """The plan executed by simulated actuators, closed loop (docs/execution.md). Off by default: it costs a run
+    nothing then."""
+
+    mode: str = "off"
+    """"off"; "position": every joint a position servo (the SG90's own loop) on the planned angle; "torque":
+    torque-controlled joints, the plan's torques plus a time-varying LQR along the plan."""
+    urdf: str = ""
+    """The robot that executes the plan; empty: the plan's (`robot.urdf`). A relative path is relative to the
+    config file."""
+    armature_kgm2: float = 8e-5
+    """The executing servos' reflected rotor inertia on each joint [kg m²], whatever the plan assumed
+    (`robot.armature_kgm2`): a micro servo's ~5e-9 kg m² rotor through its ~1:130 gear (docs/studies.md). It
+    dominates the links' own inertia about the joints and sets how fast the servo loop is."""
+    dt_s: float = 2e-3
+    """RK4 step of the execution [s]; each command period is split into whole steps of at most this. The servo
+    loop's fastest poles are near 170 rad/s with the default armature (docs/execution.md "The model")."""
+    command_period_s: float = 0.02
+    """Commands are held for this long (zero-order hold) [s]: the servo's 50 Hz PWM frame, or the LQR's update.
+    0: an ideal commander, the plan itself at every RK4 stage (torque mode: the LQR at every step)."""
+    loop: str = "pd"
+    """Position servo loop: "pd" (τ = K_p e − K_d ω with K_d = τ_s/ω₀, the motor's back-EMF: the slope of the
+    `[servo]` line) or "p" (τ = K_p e)."""
+    proportional_band_rad: float = 0.07
+    """Angle error at which the position servo gives its stall torque: K_p = τ_s / band [rad]. Not on the SG90's
+    datasheet: an assumption (docs/execution.md "The position servo"), spread by `robustness.servo_gain_pct`."""
+    dead_band_rad: float = 0.0157
+    """Angle errors below this give no torque [rad]: the SG90 datasheet's 10 µs dead band of its 1000 µs for 180°
+    pulse range is 1.8° wide, ±0.9°."""
+    backlash_rad: float = 0.0
+    """Gear backlash [rad]: a torque reversal transmits nothing while the motor crosses the gap at its no-load
+    speed (backlash / ω₀ seconds). 0: none."""
+    feedback: bool = True
+    """Torque mode: the LQR's feedback on; false: the plan's torques alone (open loop)."""
+    lqr_angle_tolerance_rad: float = 0.1
+    """Bryson's rule for the LQR's state weight: an angle or trunk-yaw error of this size (and a trunk position
+    error of this times 0.1 m) costs as much as a torque of `lqr_torque_tolerance_Nm` [rad]. Stiffer (0.01)
+    tracks closer but yanks a leg lifted from a misplaced foothold back onto the plan, and the ZMP leaves the
+    support line (docs/execution.md "Torque control: the LQR along the plan")."""
+    lqr_rate_tolerance_rad_s: float = 0.5
+    """The same for the rates [rad/s] (trunk velocity: times 0.1 m)."""
+    lqr_torque_tolerance_Nm: float = 0.05
+    """The torque of Bryson's rule [N m]."""
+    max_saturation_s: float = 0.2
+    """A joint held on its servo line (torque asked beyond it) longer than this without a break fails the run [s]."""
+
+
+@dataclass(frozen=True)
+class RobustnessConfig:
+    """A Monte Carlo of model errors on the execution (docs/execution.md "The error model"): needs `execution.mode`.
+    Each sample draws every error once, uniformly in ± the bound (the delay in [0, bound]), from the seed alone."""
+
+    samples: int = 0
+    """Number of samples, each run on the baseline and the optimum alike; 0: off."""
+    seed: int = 0
+    """Seed of the samples: sample k's errors depend on (seed, k) only, whatever the workers."""
+    mass_pct: float = 5.0
+    """Each body's mass and rotational inertia scaled by 1 ± this/100 [%]."""
+    com_offset_m: float = 0.002
+    """Each body's centre of mass moved by ± this along each in-plane axis of its link [m]."""
+    link_length_m: float = 0.001
+    """Each thigh and shank longer or shorter by ± this [m]."""
+    foothold_m: float = 0.002
+    """Each foot's wall point at t = 0 off its planned foothold by ± this in x and in y [m]."""
+    servo_gain_pct: float = 20.0
+    """Each joint's gain (K_p; the LQR's gain in torque mode) scaled by 1 ± this/100 [%]."""
+    command_delay_s: float = 0.01
+    """The commands reach the joints this much late at most [s] (one delay per sample, in whole RK4 steps)."""
+    angle_noise_rad: float = 0.003
+    """Standard deviation of each measured joint angle's error, redrawn every command period [rad]."""
+    workers: int = 2
+    """Dask worker processes of the local cluster that runs the samples (1: in this process)."""
+    scheduler: str = ""
+    """Address of an existing Dask scheduler to run the samples on instead (empty: a local cluster)."""
+
+
+@dataclass(frozen=True)
 class Config:
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -430,6 +507,8 @@ class Config:
     ocp: OcpConfig = field(default_factory=OcpConfig)
     grip: GripConfig = field(default_factory=GripConfig)
     servo: ServoConfig = field(default_factory=ServoConfig)
+    execution: ExecutionConfig = field(default_factory=ExecutionConfig)
+    robustness: RobustnessConfig = field(default_factory=RobustnessConfig)
     source: str = ""  # path of the TOML file, set by load_config
 
     def relative_path(self, value: str) -> Path | None:
@@ -441,8 +520,9 @@ class Config:
             path = Path(self.source).parent / path
         return path
 
-    def urdf_path(self) -> Path | None:
-        return self.relative_path(self.robot.urdf)
+    def urdf_path(self, urdf: str | None = None) -> Path | None:
+        """`robot.urdf` (or `urdf`, e.g. `execution.urdf`) as a path, relative to the config file; None if empty."""
+        return self.relative_path(self.robot.urdf if urdf is None else urdf)
 
 
 # --- the ranges and words the checks enforce (and docs/configuration.md shows) ------------------------
@@ -509,6 +589,17 @@ BOUNDS: dict[type, dict[str, Bound]] = {
                   "command_period_s": Bound(0.0, 1.0, low_open=True, reason="a servo frame, not a phase"),
                   "neutral_pulse_us": POSITIVE, "us_per_rad": POSITIVE, "pulse_range_us": NON_NEGATIVE,
                   "horn_offset_rad": Bound(-math.pi, math.pi)},
+    ExecutionConfig: {"dt_s": Bound(0.0, 0.01, low_open=True, reason="RK4 on the servo loop's fast pole"),
+                      "armature_kgm2": NON_NEGATIVE,
+                      "command_period_s": NON_NEGATIVE, "proportional_band_rad": POSITIVE,
+                      "dead_band_rad": NON_NEGATIVE, "backlash_rad": NON_NEGATIVE,
+                      **{key: POSITIVE for key in ("lqr_angle_tolerance_rad", "lqr_rate_tolerance_rad_s",
+                                                   "lqr_torque_tolerance_Nm", "max_saturation_s")}},
+    RobustnessConfig: {"samples": Bound(0, 100000), "seed": Bound(0), "mass_pct": Bound(0.0, 50.0),
+                       "servo_gain_pct": Bound(0.0, 90.0),
+                       **{key: NON_NEGATIVE for key in ("com_offset_m", "link_length_m", "foothold_m",
+                                                        "command_delay_s", "angle_noise_rad")},
+                       "workers": Bound(1, 64)},
 }
 
 CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
@@ -520,6 +611,7 @@ CHOICES: dict[type, dict[str, tuple[str, ...]]] = {
     TrunkConfig: {"mode": ("paper", "free")},
     TimingConfig: {"cycle": ("fixed", "free")},
     GripConfig: {"pad_shape": PAD_SHAPES},
+    ExecutionConfig: {"mode": ("off", "position", "torque"), "loop": ("pd", "p")},
 }
 
 # The rules `validate` checks in code of its own (shapes, sums, parity), as docs/configuration.md states them.
@@ -545,6 +637,8 @@ RULES: dict[type, dict[str, str]] = {
     GripConfig: {"half_sizes_m": "(X, Y)", "polygon_facets": "a multiple of 4"},
     ServoConfig: {**{key: "6 values" for key in ("neutral_pulse_us", "us_per_rad", "horn_offset_rad")},
                   "direction": "6 values, each 1 or -1", "pulse_range_us": "lower < upper, neutral_pulse_us inside"},
+    ExecutionConfig: {"urdf": "an existing file, reachable footholds", "command_period_s": "0 or >= dt_s"},
+    RobustnessConfig: {"samples": "> 0 needs execution.mode on"},
 }
 
 SECTIONS: dict[type, str] = {}  # dataclass → its dotted table name, e.g. TrunkConfig → "ocp.trunk"
@@ -771,6 +865,11 @@ def validate(cfg: Config) -> None:
     validate_ipopt(o.ipopt)
     validate_grip(cfg.grip)
     validate_servo(cfg.servo)
+    e = cfg.execution
+    _require(e.command_period_s == 0 or e.command_period_s >= e.dt_s, "execution.command_period_s",
+             f"must be 0 or at least execution.dt_s = {fmt(e.dt_s)} s, got {fmt(e.command_period_s)}")
+    _require(cfg.robustness.samples == 0 or e.mode != "off", "robustness.samples",
+             f"{cfg.robustness.samples} samples need an execution: set execution.mode to \"position\" or \"torque\"")
 
 
 def _section(cfg: Config, dotted: str) -> Any:

@@ -84,6 +84,14 @@ def _load(path: Path) -> ctypes.CDLL | str:
                            ctypes.c_int]
     except AttributeError as error:  # an old or foreign library under that name
         return f"{path.name} lacks a symbol: {error}"
+    try:  # newer than the rest: a library built before it still serves everything else
+        lib.rnea2_contact_forward_models.restype = ctypes.c_int
+        # raw addresses: `ModelBatch` passes buffers it owns (four calls per RK4 step, ndpointer's checks would
+        # cost more than a one-robot batch's work)
+        lib.rnea2_contact_forward_models.argtypes = [ctypes.c_void_p, ctypes.c_int, *[ctypes.c_void_p] * 8,
+                                                     ctypes.c_char_p, ctypes.c_int]
+    except AttributeError:
+        pass
     return lib
 
 
@@ -320,6 +328,41 @@ class BatchDynamics:
         return acc, forces
 
 
+class ModelBatch:
+    """`BatchDynamics.contact_forward` for a batch of robots that differ (one state each, in order): one library
+    call per evaluation instead of one per robot (`rnea2_contact_forward_models`); a library built before that
+    entry point gives the same numbers robot by robot. The arrays cross into the library through buffers of
+    this object (copied in, addresses taken once)."""
+
+    def __init__(self, batches: list[BatchDynamics]):
+        self._batches = batches  # keeps the handles alive
+        self._pm = batches[0]._pm
+        self.n_feet = batches[0].n_feet
+        self._handles = (ctypes.c_void_p * len(batches))(*[b._pm._handle for b in batches])
+        self.one_call = hasattr(self._pm._lib, "rnea2_contact_forward_models")
+        m, nq, nv = len(batches), self._pm.model.nq, self._pm.model.nv
+        self._in = [np.zeros((m, nq)), np.zeros((m, nv)), np.zeros((m, nv)), np.zeros((m, self.n_feet)),
+                    np.zeros((m, self.n_feet, 2)), np.zeros(2)]
+        self._out = [np.zeros((m, nv)), np.zeros((m, self.n_feet, 2))]
+        self._addresses = [a.ctypes.data for a in self._in + self._out]
+        self._error = ctypes.create_string_buffer(_ERROR_SIZE)
+
+    def contact_forward(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, stance: np.ndarray,
+                        targets: np.ndarray, omega: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Accelerations (S, nv) and wall forces (S, F, 2), state s on robot s (`BatchDynamics.contact_forward`)."""
+        if not self.one_call:
+            parts = [b.contact_forward(q[s:s + 1], v[s:s + 1], u[s:s + 1], stance[s:s + 1], targets[s:s + 1], omega,
+                                       zeta) for s, b in enumerate(self._batches)]
+            return np.concatenate([a for a, _ in parts]), np.concatenate([f for _, f in parts])
+        for buffer, x in zip(self._in, (q, v, u, stance, targets, (omega, zeta))):
+            buffer[...] = x
+        status = self._pm._lib.rnea2_contact_forward_models(self._handles, len(self._batches), *self._addresses,
+                                                            self._error, _ERROR_SIZE)
+        if status != 0:
+            raise RuntimeError(f"rnea2_contact_forward_models failed: {self._error.value.decode(errors='replace')}")
+        return self._out[0].copy(), self._out[1].copy()
+
+
 _BATCH: dict[int, tuple[object, BatchDynamics | None]] = {}  # id(robot) → (robot, its batch dynamics)
 
 
@@ -327,8 +370,13 @@ def batch_dynamics(robot) -> BatchDynamics | None:
     """The library for this robot (built once per robot object), or None where it cannot be used."""
     entry = _BATCH.get(id(robot))
     if entry is None or entry[0] is not robot:
-        pm = SecondOrderInverseDynamics(split_planar_base(robot.model), robot.foot_frame_ids)
-        entry = (robot, BatchDynamics(pm) if pm.exact else None)
+        entry = (robot, new_batch_dynamics(robot))
         _BATCH[id(robot)] = entry
     return entry[1]
+
+
+def new_batch_dynamics(robot) -> BatchDynamics | None:
+    """`batch_dynamics` without the cache, for robots made by the thousand (the execution's error samples)."""
+    pm = SecondOrderInverseDynamics(split_planar_base(robot.model), robot.foot_frame_ids)
+    return BatchDynamics(pm) if pm.exact else None
 
