@@ -20,7 +20,7 @@ import numpy as np
 from tripod_opt.experiment import prepare
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.outputs.drawing import draw_robot, new_figure, save_figure, stick_figure
-from tripod_opt.study.pareto import Front
+from tripod_opt.study.pareto import Front, pareto_front
 from tripod_opt.study.spec import Axis, StudySpec, format_value, point_config
 from tripod_opt.study.table import METRICS, Metric, numeric
 
@@ -96,8 +96,10 @@ def metrics_vs_axis(path: Path, spec: StudySpec, rows: list[dict[str, Any]], axi
     return save_figure(fig, path)
 
 
-def pareto_figure(path: Path, spec: StudySpec, rows: list[dict[str, Any]], front: Front) -> Path:
-    """The solved points in the (x, y) plane of two metrics; the non-dominated ones in red, joined."""
+def pareto_figure(path: Path, spec: StudySpec, rows: list[dict[str, Any]], front: Front,
+                  beside: dict[str, list[dict[str, Any]]] | None = None) -> Path:
+    """The solved points in the (x, y) plane of two metrics; the non-dominated ones in red, joined; and the fronts
+    of the studies `beside` (name → its table's rows) in the same plane, for comparison."""
     mx, my = _metric(front.x), _metric(front.y)
     fig = new_figure(6.8, 5.0)
     ax = fig.subplots()
@@ -111,6 +113,12 @@ def pareto_figure(path: Path, spec: StudySpec, rows: list[dict[str, Any]], front
     for n, k in enumerate(solved):
         text = ", ".join(format_value(rows[k][a.field]) for a in spec.axes)
         ax.annotate(text, (x[n], y[n]), textcoords="offset points", xytext=(4, 4), fontsize=7.5)
+    for c, (name, other) in enumerate((beside or {}).items()):
+        theirs = pareto_front(other, front.x, front.y)
+        by_point = {r["point"]: r for r in other}
+        xy = np.array([[numeric(by_point[k], front.x) * mx.scale, numeric(by_point[k], front.y) * my.scale]
+                       for k in theirs.points]).reshape(-1, 2)
+        ax.plot(xy[:, 0], xy[:, 1], "s--", color=f"C{c}", ms=5, lw=1.2, label=f"{name}: its Pareto front")
     sense = {True: "maximised", False: "minimised"}
     ax.set_xlabel(f"{mx.label} [{mx.unit}] ({sense[front.x.startswith('max:')]})")
     ax.set_ylabel(f"{my.label} [{my.unit}] ({sense[front.y.startswith('max:')]})")

@@ -21,7 +21,7 @@ from tripod_opt.study.pareto import Front, pareto_front
 from tripod_opt.study.runner import SweepResult
 from tripod_opt.study.spec import StudySpec, format_value
 from tripod_opt.study.store import json_ready, write_text_atomic
-from tripod_opt.study.table import table_rows, write_csv
+from tripod_opt.study.table import read_csv, table_rows, write_csv
 
 
 def _safe(name: str) -> str:
@@ -112,8 +112,11 @@ def write_study_outputs(result: SweepResult) -> list[Path]:
     written += [folder / "study.json", folder / "study.md"]
     for axis in spec.axes:
         written.append(metrics_vs_axis(folder / f"metrics_vs_{_safe(axis.field)}.png", spec, rows, axis))
+    beside = {name: read_csv(folder.parent / name / "table.csv") for name in spec.beside
+              if (folder.parent / name / "table.csv").is_file()}
     for front in fronts:
-        written.append(pareto_figure(folder / f"pareto_{_safe(front.x)}_{_safe(front.y)}.png", spec, rows, front))
+        written.append(pareto_figure(folder / f"pareto_{_safe(front.x)}_{_safe(front.y)}.png", spec, rows, front,
+                                     beside))
     if any(a.field == POSTURE_FIELD for a in spec.axes):
         written.append(posture_figure(folder / "postures.png", spec, rows))
     return written

@@ -9,6 +9,7 @@ warm_start = true                          # start each point from its nearest s
 workers = 2                                # Dask LocalCluster workers (when no scheduler is given)
 scheduler = ""                             # a Dask scheduler address: run on that cluster instead
 pareto = [["cycle_s", "tau_sq_integral_N2m2s"]]   # fronts of two table columns ("max:" maximises)
+beside = ["cycle_time"]                    # other studies (their names) whose fronts the Pareto figures draw too
 metrics = ["tau_sq_ratio", "max_peak_abs_tau_Nm"] # drawn against each axis (default: `table.DEFAULT_METRICS`)
 
 [axes]                                     # dotted config field = list of values, in this order
@@ -75,6 +76,7 @@ class StudySpec:
     scheduler: str = ""
     pareto: tuple[tuple[str, str], ...] = ()
     metrics: tuple[str, ...] = DEFAULT_METRICS
+    beside: tuple[str, ...] = ()  # other studies' names: their fronts are drawn beside this one's (same results root)
 
 
 @dataclass(frozen=True)
@@ -198,7 +200,7 @@ def _base_table(base_file: str, overrides: dict, source: Path) -> dict:
     return table
 
 
-STUDY_KEYS = {"name", "base", "combine", "warm_start", "workers", "scheduler", "pareto", "metrics"}
+STUDY_KEYS = {"name", "base", "combine", "warm_start", "workers", "scheduler", "pareto", "metrics", "beside"}
 
 
 def _typed(study: dict, key: str, kind: type, default: Any) -> Any:
@@ -257,9 +259,13 @@ def parse_study(table: dict, source: str | Path) -> StudySpec:
         raise ConfigError("study.pareto", f"expected an array of [x, y] column pairs, got {pareto_raw!r}")
     pareto = tuple(tuple(_metric_list(p, "study.pareto", axes_t)) for p in pareto_raw)
     metrics = _metric_list(study.get("metrics", list(DEFAULT_METRICS)), "study.metrics", axes_t)
+    beside = study.get("beside", [])
+    if not isinstance(beside, list) or not all(isinstance(b, str) and b and "/" not in b for b in beside):
+        raise ConfigError("study.beside", f"expected an array of study names, got {beside!r}")
     return StudySpec(name=name, source=str(source), base=base, axes=axes_t, combine=combine,
                      warm_start=_typed(study, "warm_start", bool, True), workers=workers,
-                     scheduler=_typed(study, "scheduler", str, ""), pareto=pareto, metrics=metrics)
+                     scheduler=_typed(study, "scheduler", str, ""), pareto=pareto, metrics=metrics,
+                     beside=tuple(beside))
 
 
 def load_study(path: str | Path) -> StudySpec:

@@ -267,6 +267,20 @@ def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     write_text_atomic(path, csv_text(rows))
 
 
+def read_csv(path: Path) -> list[dict[str, Any]]:
+    """The rows of a study's table.csv, numbers as floats (another study's table, drawn beside one's own)."""
+    def value(text: str) -> Any:
+        if text in ("", "None"):
+            return None
+        try:
+            return float(text)
+        except ValueError:
+            return {"True": True, "False": False}.get(text, text)
+
+    with path.open(newline="") as handle:
+        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(handle)]
+
+
 def numeric(row: dict[str, Any], column: str) -> float:
     """A column's value as a float (NaN when missing), for figures and fronts; "max:" prefixes are ignored."""
     value = row.get(column.removeprefix("max:"))
