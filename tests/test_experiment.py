@@ -287,3 +287,31 @@ def test_an_optimum_the_servos_cannot_follow_exits_4_without_its_command_files(t
     assert summary["gaits"]["baseline"]["commands"]["written"]
     for name in ("baseline", "optimal"):
         assert "MeshCat.Viewer" in (folder / f"replay_{name}.html").read_text()
+
+
+def test_a_free_schedule_run_reports_its_choice_and_runs_everything_on_it(tmp_path):
+    """Durations and footholds free: summary.json and report.md give the chosen schedule beside the configured one
+    with the bounds it reached; the trajectory file, the verification and the servo commands are on the chosen
+    schedule (its phases switch where it chose), and the fixed re-solve keeps the free optimum's ∫Στ²."""
+    path = tmp_path / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION.replace('mode = "free"\n', 'mode = "free"\n\n[ocp.timing]\nfree = true\n\n'
+                                                 '[ocp.footholds]\nfree = true\n').replace(
+        "replay = false", "replay = false\nfigures = false"))
+    status = cli.main(["run", str(path), "--results-dir", str(tmp_path / "results"), "--quiet"])
+    assert status in (EXIT_OK, EXIT_LIMIT_BROKEN)  # 3 nodes per phase: a limit may cross between the points
+    folder = tmp_path / "results" / "small"
+    optimal = json.loads((folder / "summary.json").read_text())["gaits"]["optimal"]
+    schedule = optimal["schedule"]
+    assert schedule["nominal_durations_s"] == [p["duration_s"] for p in PHASES]
+    assert sum(schedule["chosen_durations_s"]) == pytest.approx(6.0, abs=1e-9)
+    assert schedule["chosen_durations_s"] != pytest.approx(schedule["nominal_durations_s"], abs=1e-3)
+    free, fixed = schedule["free_solve"]["cost_terms"]["tau_sq"], schedule["fixed_solve"]["cost_terms"]["tau_sq"]
+    assert fixed == pytest.approx(free, rel=1e-3) and optimal["tau_sq_integral_N2m2s"] < 0.9 * 1.77e-3
+    with np.load(folder / "trajectory_optimal.npz") as data:
+        starts = np.cumsum([0.0, *schedule["chosen_durations_s"][:-1]])
+        first = [float(data["t"][np.argmax(data["phase"] == k)]) for k in range(6)]
+        np.testing.assert_allclose(first, starts, atol=0.0101)  # the output grid's 10 ms
+        np.testing.assert_allclose(data["footholds"][0], schedule["chosen_footholds_m"], atol=1e-12)
+    assert "Schedule chosen by the optimiser" in (folder / "report.md").read_text()
+    times = read_csv(folder / "commands_optimal.csv")[0]
+    assert times[-1] < sum(schedule["chosen_durations_s"]) <= times[-1] + 0.02 + 1e-9
