@@ -71,6 +71,8 @@ from tripod_opt.ocp.coarse import CoarseSolve, solve_coarse
 from tripod_opt.ocp.multistart import solve_best_of
 from tripod_opt.ocp.problem import GaitOcp
 from tripod_opt.ocp.result import Iteration, OcpResult
+from tripod_opt.ocp.sensitivity import sensitivities
+from tripod_opt.ocp.sensitivity import summary as sensitivity_summary
 from tripod_opt.ocp.warmstart import Motion
 from tripod_opt.outputs.execution_report import write_execution
 from tripod_opt.outputs.replay import write_replays
@@ -458,6 +460,12 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         entry.update(cost_terms=result.cost_terms, constraint_point_violation=result.worst_violation)
     if resolves:
         entry["limit_resolves"] = resolves
+    costs = sensitivities(ocp, result, (fixed.free_ocp, fixed.free_result) if "schedule" in entry else None)
+    entry["sensitivities"] = sensitivity_summary(costs)
+    if costs and costs[0].gain_per_unit > 0:
+        top = costs[0]
+        log(f"costliest limit: {top.limit} ({top.value:g} {top.unit}): loosened by 1 {top.unit} it would lower the "
+            f"objective by {top.gain_percent_per_unit:.3g} % of ∫Στ² (dJ*/d(limit), the multipliers)")
     traj = ocp.trajectory(result.x, sample_times(prep.gait, cfg.output.dt_s))
     analysis = analyse_gait(prep.robot, "optimal", traj)
     entry.update(gait_summary(prep.gait, analysis, entry["solver"]))

@@ -395,8 +395,10 @@ class GaitOcp:
             last, first = self.grid.cols(phase.index)[-1], self.grid.cols(phase.index + 1)[0]
             trunk = np.r_[0:3, 9:12, 18:21]  # pose, rate, acceleration in u
             rows.add((u[trunk.tolist(), last] - u[trunk.tolist(), first]) / ca.DM(scale), np.zeros(9), np.zeros(9))
+        first = rows.size
         for expr, lo, hi in self.schedule.rows():
             rows.add(expr, lo, hi)
+        self.schedule_rows = slice(first, rows.size)  # the cycle's row, for its multiplier
 
     # --- step 4: objective -----------------------------------------------------------------
 
@@ -512,14 +514,25 @@ class GaitOcp:
         boxes = [dataclasses.replace(box, lower=tuple(v + amounts.get(f.name, 0.0) for v in box.lower),
                                      upper=tuple(v - amounts.get(f.name, 0.0) for v in box.upper))
                  for f in self.enabled for box in f.boxes()]
-        other.lbx, other.ubx = self.lbx.copy(), self.ubx.copy()
+        other.lbx, other.ubx = self.node_bounds(boxes)
+        return other
+
+    def node_bounds(self, boxes: list[Box]) -> tuple[np.ndarray, np.ndarray]:
+        """(lbx, ubx) of the NLP with the channels' node bounds made from `boxes` (scaled), the rest as built."""
+        lbx, ubx = self.lbx.copy(), self.ubx.copy()
         specs, start = self._channel_specs(), 0
         for cid, channel in self.channels.items():  # the channels are the first variables, in this order
             lo, hi = self._channel_bounds(specs[cid], boxes)
             stop = start + lo.size
-            other.lbx[start:stop] = (lo / channel.scale[:, None]).ravel(order="F")
-            other.ubx[start:stop] = (hi / channel.scale[:, None]).ravel(order="F")
+            lbx[start:stop] = (lo / channel.scale[:, None]).ravel(order="F")
+            ubx[start:stop] = (hi / channel.scale[:, None]).ravel(order="F")
             start = stop
+        return lbx, ubx
+
+    def with_bounds(self, lbx: np.ndarray, ubx: np.ndarray, lbg: np.ndarray, ubg: np.ndarray) -> GaitOcp:
+        """A copy with other variable and row bounds: the same NLP and solvers (a warm start re-solves it)."""
+        other = copy.copy(self)
+        other.lbx, other.ubx, other.lbg, other.ubg = lbx, ubx, lbg, ubg
         return other
 
     # --- solving ----------------------------------------------------------------------------

@@ -62,6 +62,18 @@ def schedule_lines(schedule: dict) -> list[str]:
     return lines
 
 
+def sensitivity_lines(name: str, entries: list[dict]) -> list[str]:
+    """What each binding limit costs at the optimum (dJ*/d(limit) from the multipliers), costliest first."""
+    lines = [f"What each limit costs `{name}` (the envelope theorem on the solver's multipliers: dJ*/d(limit), "
+             "as % of ∫Στ² dt per unit of the limit; binding limits only):", "",
+             "| limit | value | dJ*/d(limit) | loosened by one unit, the objective falls by |",
+             "| --- | ---: | ---: | ---: |"]
+    for e in entries:
+        lines.append(f"| {e['limit']} | {e['value']:.4g} {e['unit']} | {e['percent_per_unit']:+.3g} % per {e['unit']} "
+                     f"| {e['gain_percent_per_unit_loosened']:.3g} % |")
+    return lines
+
+
 def limits_lines(name: str, limits: dict) -> list[str]:
     """The configured limits of a gait on the fine and the output grid: reached against required, held or not."""
     verdict = ("every configured limit holds" if limits["held"]
@@ -131,6 +143,8 @@ def report_markdown(summary: dict) -> str:
             lines += ["", starts_sentence(g.get("starts"), g["solver"].get("start", "?"))]
         if g.get("schedule"):
             lines += ["", *schedule_lines(g["schedule"])]
+        if g.get("sensitivities"):
+            lines += ["", *sensitivity_lines(name, g["sensitivities"])]
         if g.get("servo"):
             lines += ["", servo_sentence(name, g["servo"])]
         if g.get("verification"):
