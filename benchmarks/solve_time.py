@@ -29,6 +29,7 @@ and the load average at the start and the end, since a loaded machine stretches 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import math
 import os
@@ -328,6 +329,29 @@ def breakdown(lifted: Built) -> None:
           f"{own / max(res.result.iterations, 1) * 1e3:>9.2f}{own / total:>7.0%}")
 
 
+FREE_TARGET = 3.0  # the issue's bar: a free-timing solve at most 3× the fixed-timing one
+
+
+def free_schedule(robot: Robot, cfg: Config, fixed: OcpResult, fixed_wall: float, repeats: int) -> None:
+    """The same problem with the durations free, the footholds free and both (`ocp/schedule.py`), from cold."""
+    print(f"\n7. Free timing and footholds (experiments/free_*.toml), from cold, median of {repeats}, beside the "
+          "fixed schedule")
+    print(HEADER)
+    print(line("fixed schedule (section 1)", 0.0, fixed_wall, math.nan, fixed))
+    for label, timing, feet in (("durations free", True, False), ("footholds free", False, True),
+                                ("durations and footholds free", True, True)):
+        ocp_cfg = dataclasses.replace(cfg.ocp, timing=dataclasses.replace(cfg.ocp.timing, free=timing,
+                                                                             transfer_bounds_s=(0.05, 4.0)),
+                                      footholds=dataclasses.replace(cfg.ocp.footholds, free=feet))
+        free_cfg = dataclasses.replace(cfg, ocp=ocp_cfg)
+        built = build(robot, free_cfg)
+        timing_s, wall, cpu = repeated(built.ocp.solve, repeats)
+        print(line(label, built.total_s, wall, cpu, timing_s.result))
+        print(f"   {label}: {wall / fixed_wall:.2f}× the fixed solve (≤ {FREE_TARGET:g}×: "
+              f"{verdict(wall <= FREE_TARGET * fixed_wall)}); {timing_s.result.iterations} iterations, "
+              f"{wall / max(timing_s.result.iterations, 1) * 1e3:.0f} ms each")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N = 10, 20 only and one cold solve")
@@ -346,6 +370,7 @@ def main() -> None:
     grids(robot, cfg, QUICK_GRIDS if args.quick else GRIDS)
     adam(robot, cfg, cold, cold_wall)
     breakdown(lifted)
+    free_schedule(robot, cfg, cold, cold_wall, repeats)
     print(f"\nBenchmark wall time {time.perf_counter() - started:.0f} s; load average {load:.1f} at the start, "
           f"{os.getloadavg()[0]:.1f} at the end")
 
