@@ -34,9 +34,9 @@ import numpy as np
 
 from tripod_opt.config import Config
 from tripod_opt.model.robot import BASE_DOF, Robot
-from tripod_opt.motion.assembly import assemble_phase, stack_rows
+from tripod_opt.motion.assembly import assemble_phase
 from tripod_opt.motion.gait import Gait, Phase
-from tripod_opt.motion.trajectory import Trajectory, phase_labels
+from tripod_opt.motion.trajectory import Trajectory
 from tripod_opt.ocp.bridge import PinocchioBridge
 from tripod_opt.ocp.builder import Parameters, Relaxation, Rows, Variables
 from tripod_opt.ocp.channels import SWING_SCALE, TRUNK_SCALE, Channel, ChannelId, sparse_dm
@@ -58,6 +58,7 @@ from tripod_opt.ocp.ipopt import (
 )
 from tripod_opt.ocp.lifted import N_U, N_Z, Lift, LiftedNlp, nlp_functions
 from tripod_opt.ocp.points import Points, TrunkEnds
+from tripod_opt.ocp.resample import resampled
 from tripod_opt.ocp.result import SUCCESS, Iteration, OcpResult
 from tripod_opt.ocp.schedule import TIMING_ROWS, Schedule
 from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
@@ -691,38 +692,5 @@ class GaitOcp:
 
     def trajectory(self, x: np.ndarray, t: np.ndarray) -> Trajectory:
         """The motion at times t (of the solution's schedule, `chosen_gait`), interpolated exactly as the
-        transcription defines it."""
-        t = np.asarray(t, float)
-        values = self.channel_values(x)
-        gait = self.chosen_gait(x)
-        phase_idx, swing, footholds = phase_labels(gait, t)
-        if self.schedule.free_timing:
-            trunk = None
-        elif self.free_trunk:
-            coeffs = self.channels[ChannelId()].grid.coefficients(t)
-            trunk = [values[ChannelId()] @ c for c in coeffs]  # (3, K) each
-        else:
-            trunk = [x.T for x in self.gait.paper_trunk_path(t)]
-        q, v, a = (np.zeros((t.size, 9)) for _ in range(3))
-        for phase in gait.phases:
-            rows = np.flatnonzero(phase_idx == phase.index)
-            if rows.size == 0:
-                continue
-            at, scale = t[rows], (1.0, 1.0, 1.0)
-            if self.schedule.free_timing:  # the phase's normalised time, and d/dt = (1/T) d/ds
-                at = np.clip((t[rows] - phase.start_s) / phase.duration_s, 0.0, 1.0)
-                scale = (1.0, 1.0 / phase.duration_s, phase.duration_s**-2)
-                cid = ChannelId(phase.index, trunk=True)
-                part = tuple(c * (values[cid] @ m) for c, m in zip(scale, self.channels[cid].grid.coefficients(at)))
-            else:
-                part = tuple(x[:, rows] for x in trunk)
-            swing_part = None
-            if phase.is_swing:
-                cid = ChannelId(phase.index)
-                swing_part = tuple(tuple(c * (values[cid] @ m))
-                                   for c, m in zip(scale, self.channels[cid].grid.coefficients(at)))
-            parts = assemble_phase(self.robot, phase, self.cfg.robot.knee_branch, tuple(tuple(x) for x in part),
-                                   swing_part)
-            for out, part_rows in zip((q, v, a), parts):
-                out[rows] = stack_rows(part_rows, rows.size)
-        return Trajectory(t=t, q=q, v=v, a=a, phase=phase_idx, swing_leg=swing, footholds=footholds)
+        transcription defines it (`resample.py`)."""
+        return resampled(self, x, t)
