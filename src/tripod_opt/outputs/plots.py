@@ -343,7 +343,9 @@ def gait_strip(path: Path, robot: Robot, runs: Runs, snapshots: int = 8) -> Path
                     va="top", fontsize=8.5)
         ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
-        ax.set_title(name, fontsize=10, loc="left")
+        durations = " / ".join(f"{p.duration_s:.2f}" for p in gait.phases)
+        feet = ", ".join(f"({x * 1e3:.0f}, {y * 1e3:.0f})" for x, y in gait.footholds_m)
+        ax.set_title(f"{name}: phases {durations} s, footholds {feet} mm", fontsize=10, loc="left")
         ax.tick_params(axis="x", labelbottom=False)
         ax.margins(x=0.02, y=0.14)
     fig.suptitle(f"Gait snapshots over one cycle, each shifted right by {step:.2f} m (stance feet filled, "
