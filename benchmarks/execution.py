@@ -30,7 +30,7 @@ from collections import Counter
 from pathlib import Path
 
 from tripod_opt.analysis.metrics import analyse_gait
-from tripod_opt.config import load_config, replace_section
+from tripod_opt.config.load import load_config, replace_section
 from tripod_opt.execution.errors import draw_errors, perturbed_robot
 from tripod_opt.execution.outcome import assess
 from tripod_opt.execution.plan import Plan, execution_grid

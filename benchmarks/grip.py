@@ -18,7 +18,7 @@ from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.grip.contact import contact_rows
 from tripod_opt.analysis.grip.gait import analyse_grip
 from tripod_opt.analysis.grip.lp import GripSample, least_adhesion
-from tripod_opt.config import Config, GaitConfig, PhaseConfig
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

@@ -39,7 +39,7 @@ from mujoco_model import TripodModel, build_model, check_against_pinocchio
 from tripod_opt.analysis.stability import trajectory_zmp
 from tripod_opt.checks.simulate import planned_torques, simulate_gaits
 from tripod_opt.cli import console_ipopt
-from tripod_opt.config import load_config, replace_section
+from tripod_opt.config.load import load_config, replace_section
 from tripod_opt.experiment import Log, prepare, run_optimal
 from tripod_opt.model.robot import BASE_DOF, Robot
 from tripod_opt.motion.gait import Gait

@@ -20,7 +20,7 @@ from tripod_opt.analysis.metrics import gait_summary as _gait_summary
 from tripod_opt.checks.verify import grid_times as _grid_times
 from tripod_opt.checks.verify import verify_motion as _verify_motion
 from tripod_opt.checks.verify import verify_solution as _verify_solution
-from tripod_opt.config import load_config as _load_config
+from tripod_opt.config.load import load_config as _load_config
 from tripod_opt.model.kinematics import reach_bounds_m as _reach_bounds_m
 from tripod_opt.model.point_dynamics import split_planar_base as _split_planar_base
 from tripod_opt.model.robot import load_robot as _load_robot

@@ -160,7 +160,8 @@ def first_line(diagnosis: str) -> str:
 
 def run_case(case: Case, ipopt: Mapping | None = None) -> Row:
     from tripod_opt.analysis.metrics import analyse_gait, gait_summary
-    from tripod_opt.config import ConfigError, parse_config
+    from tripod_opt.config.errors import ConfigError
+    from tripod_opt.config.load import parse_config
     from tripod_opt.experiment import Log, prepare, run_optimal
     from tripod_opt.motion.baseline import baseline_trajectory
 

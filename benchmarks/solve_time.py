@@ -41,7 +41,10 @@ from pathlib import Path
 import casadi as ca
 
 from harness import quiet_stdout
-from tripod_opt.config import Config, ConfigError, load_config, replace_section, validate
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import load_config, replace_section
+from tripod_opt.config.sections import Config
+from tripod_opt.config.validation import validate
 from tripod_opt.model.robot import Robot, load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.coarse import CoarseSolve

@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from solve_time import EXPERIMENT, WARM_MARGIN_M, build, tau_sq  # noqa: E402
-from tripod_opt.config import load_config, replace_section  # noqa: E402
+from tripod_opt.config.load import load_config, replace_section  # noqa: E402
 from tripod_opt.model.robot import load_robot  # noqa: E402
 from tripod_opt.ocp.stagewise import StagewiseNlp  # noqa: E402
 

@@ -8,7 +8,8 @@ import functools
 import numpy as np
 
 from tripod_opt.analysis.metrics import analyse_gait
-from tripod_opt.config import GaitConfig, PhaseConfig, parse_config, replace_section
+from tripod_opt.config.load import parse_config, replace_section
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.execution.errors import no_errors
 from tripod_opt.execution.plan import Plan, execution_grid
 from tripod_opt.execution.rollout import Actuation, execute

@@ -29,7 +29,8 @@ from tripod_opt.analysis.grip.contact import (
 from tripod_opt.analysis.grip.gait import analyse_grip, in_plane_residual
 from tripod_opt.analysis.grip.lp import LEXICOGRAPHIC_TOL, GripSample
 from tripod_opt.analysis.grip.wrench import gravito_inertial_wrench
-from tripod_opt.config import Config, GaitConfig, GripConfig, PhaseConfig
+from tripod_opt.config.hardware_sections import GripConfig
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
 from tripod_opt.motion.gait import build_gait

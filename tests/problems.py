@@ -15,7 +15,7 @@ import casadi as ca
 import numpy as np
 
 from tripod_opt.analysis.dynamics import analyse_torques
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.kinematics import ik_core, rates_core
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.gait import build_gait

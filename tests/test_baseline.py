@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from tripod_opt.analysis.dynamics import foot_positions
-from tripod_opt.config import GaitConfig, PhaseConfig
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics
 from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, check_footholds, stance_ik

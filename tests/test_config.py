@@ -7,17 +7,10 @@ import typing
 
 import pytest
 
-from tripod_opt.config import (
-    BOUNDS,
-    CHOICES,
-    SECTIONS,
-    Bound,
-    Config,
-    ConfigError,
-    PhaseConfig,
-    load_config,
-    parse_config,
-)
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import load_config, parse_config
+from tripod_opt.config.rules import BOUNDS, CHOICES, SECTIONS, Bound
+from tripod_opt.config.sections import Config, PhaseConfig
 
 PAPER_PHASES = [{"swing_leg": 1, "duration_s": 2.0}, {"swing_leg": 2, "duration_s": 2.0},
                 {"swing_leg": 3, "duration_s": 2.0}]

@@ -43,7 +43,7 @@ from tripod_opt.analysis.metrics import analyse_gait, zmp_min_margin_by_phase
 from tripod_opt.analysis.stability import zmp_on_support_line
 from tripod_opt.checks.diagnose import diagnose
 from tripod_opt.checks.verify import verify_solution
-from tripod_opt.config import ConstraintsConfig
+from tripod_opt.config.ocp_sections import ConstraintsConfig
 from tripod_opt.model.robot import BASE_DOF, joint_rows
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

@@ -9,7 +9,7 @@ import pytest
 from problems import ROBOT, transfer_schedule
 from tripod_opt import experiment
 from tripod_opt.checks import recovery
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp import continuation
 from tripod_opt.ocp.result import OcpResult

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tripod_opt.checks.diagnose import decide, diagnose, elastic_config, solve_elastic
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.experiment import prepare
 from tripod_opt.model.kinematics import hip_position, reach_bounds_m
 from tripod_opt.ocp.problem import GaitOcp

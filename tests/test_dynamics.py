@@ -25,7 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tripod_opt.analysis.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
-from tripod_opt.config import GaitConfig
+from tripod_opt.config.sections import GaitConfig
 from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, stance_ik
 from tripod_opt.motion.gait import build_gait

@@ -7,7 +7,7 @@ import pytest
 
 from execution_cases import grid_of, short_case
 from tripod_opt.checks.simulate import Evaluator
-from tripod_opt.config import RobustnessConfig
+from tripod_opt.config.execution_sections import RobustnessConfig
 from tripod_opt.execution.errors import draw_errors, perturbed_robot
 from tripod_opt.execution.monte_carlo import NOMINAL, ExecutionJob, chunks, run_jobs
 from tripod_opt.execution.rollout import RobotsEvaluator

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from tripod_opt.analysis.servo import servo_spec
-from tripod_opt.config import ExecutionConfig, ServoConfig
+from tripod_opt.config.execution_sections import ExecutionConfig
+from tripod_opt.config.hardware_sections import ServoConfig
 from tripod_opt.execution.servo_loop import Backlash, ServoLoop, servo_loop, servo_torque
 from tripod_opt.model.robot import load_robot
 

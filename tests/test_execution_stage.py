@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from tripod_opt import cli
-from tripod_opt.config import ConfigError, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import parse_config
 from tripod_opt.outputs.results import TRAJECTORY_ARRAYS
 
 RUN = """

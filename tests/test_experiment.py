@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tripod_opt import cli
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, drawing_jobs, prepare
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tripod_opt.config import GaitConfig, PhaseConfig
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.motion.trajectory import phase_labels, sample_times
 

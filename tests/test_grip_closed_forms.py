@@ -23,7 +23,7 @@ from grip_cases import MODELS, assert_admissible, assert_same_optima
 from tripod_opt.analysis.grip.closed_forms import least_adhesions
 from tripod_opt.analysis.grip.contact import F_N, M_PAD, contact_rows
 from tripod_opt.analysis.grip.lp import least_adhesion, least_adhesions_lp
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 
 # the shared cases of tests/grip_cases.py (built once per process), as this module's fixtures
 two_feet = pytest.fixture(scope="module")(cases.two_feet)

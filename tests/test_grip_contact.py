@@ -15,7 +15,9 @@ import pytest
 from grip_cases import C16, FACETS
 from tripod_opt.analysis.grip.contact import N_WRENCH, contact_rows
 from tripod_opt.analysis.grip.utilisation import cop_margin_m, cop_utilisation
-from tripod_opt.config import ConfigError, GripConfig, validate_grip
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.hardware_sections import GripConfig
+from tripod_opt.config.validation import validate_grip
 
 
 def test_rows_count_and_monotone_in_adhesion():

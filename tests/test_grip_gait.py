@@ -28,7 +28,8 @@ from tripod_opt.analysis.grip.contact import (
 from tripod_opt.analysis.grip.gait import analyse_grip
 from tripod_opt.analysis.grip.lp import least_adhesion
 from tripod_opt.analysis.grip.summary import grip_summary
-from tripod_opt.config import GaitConfig, GripConfig, PhaseConfig
+from tripod_opt.config.hardware_sections import GripConfig
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.model.robot import DEFAULT_URDF, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

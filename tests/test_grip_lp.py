@@ -36,7 +36,7 @@ from tripod_opt.analysis.grip.closed_forms import least_adhesions
 from tripod_opt.analysis.grip.contact import F_N, M_PAD, contact_rows
 from tripod_opt.analysis.grip.lp import GripSample, least_adhesion, least_adhesions_lp
 from tripod_opt.analysis.grip.utilisation import cop_margin_m, cop_utilisation, friction_utilisation
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 
 D = 0.16  # separation of the two feet [m]
 

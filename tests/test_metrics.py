@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tripod_opt.analysis.metrics import analyse_gait, gait_summary
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.robot import DEFAULT_URDF, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from tripod_opt.analysis.metrics import analyse_gait
-from tripod_opt.config import Config, GaitConfig, PhaseConfig
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.kinematics import foot_position, hip_position
 from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory

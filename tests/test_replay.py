@@ -13,7 +13,7 @@ import pytest
 from PIL import Image  # matplotlib's dependency
 
 from tripod_opt.analysis.metrics import analyse_gait
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.experiment import prepare
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.outputs.replay import write_replay

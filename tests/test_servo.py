@@ -11,7 +11,9 @@ import pytest
 
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.servo import available_torque_Nm, servo_spec, size_joints
-from tripod_opt.config import ConfigError, ServoConfig, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.hardware_sections import ServoConfig
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.robot import BASE_DOF, load_robot
 from tripod_opt.ocp.bridge import PinocchioBridge
 from tripod_opt.outputs.servo_figure import envelope_vertices, plot_servo

@@ -10,7 +10,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from tripod_opt.config import ConfigError, ServoConfig, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.hardware_sections import ServoConfig
+from tripod_opt.config.load import parse_config
 from tripod_opt.experiment import baseline_motion, prepare
 from tripod_opt.model.robot import BASE_DOF
 from tripod_opt.motion.gait import build_gait

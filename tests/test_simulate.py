@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from tripod_opt.checks.simulate import simulate_gait, simulate_gaits, simulate_phase, simulation_summary
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

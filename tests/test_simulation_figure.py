@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from tripod_opt.checks.simulate import simulate_gait
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 
 from tripod_opt.analysis.dynamics import analyse_torques, foot_jacobians, foot_positions, resolve_contact_forces
 from tripod_opt.analysis.stability import trajectory_zmp, zmp_on_support_line
-from tripod_opt.config import GaitConfig
+from tripod_opt.config.sections import GaitConfig
 from tripod_opt.model.kinematics import UnreachableError, inverse_kinematics, leg_rates
 from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory, stance_ik

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tripod_opt.config import GaitConfig, PhaseConfig
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.study.neighbours import plan_parents, run_order
 from tripod_opt.study.spec import Axis, Point

@@ -6,7 +6,9 @@ import math
 
 import pytest
 
-from tripod_opt.config import Config, ConfigError, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import parse_config
+from tripod_opt.config.sections import Config
 from tripod_opt.study.spec import config_table, expand, parse_path, parse_study, point_config, set_field
 
 BASE = {"output": {"simulate": False}, "ocp": {"nodes_per_phase": 3}}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tripod_opt.config import Config, GaitConfig, PhaseConfig
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 from tripod_opt.model.robot import joint_rows, load_robot
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait

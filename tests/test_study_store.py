@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.study.spec import config_table, set_field
 from tripod_opt.study.store import PointStore, config_hash

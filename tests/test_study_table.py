@@ -10,7 +10,7 @@ import pytest
 
 from tripod_opt.analysis.grip.summary import grip_entry
 from tripod_opt.analysis.metrics import analyse_gait
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.experiment import prepare
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.study.pareto import pareto_front

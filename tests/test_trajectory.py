@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from problems import ROBOT
-from tripod_opt.config import GaitConfig, PhaseConfig
+from tripod_opt.config.sections import GaitConfig, PhaseConfig
 from tripod_opt.motion.baseline import baseline_trajectory
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.motion.trajectory import retimed, sample_times

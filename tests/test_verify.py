@@ -29,7 +29,7 @@ from tripod_opt.checks.verify import (
     verify_limits,
     verify_solution,
 )
-from tripod_opt.config import parse_config
+from tripod_opt.config.load import parse_config
 from tripod_opt.model.robot import load_robot
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.motion.trajectory import sample_times

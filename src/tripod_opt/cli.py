@@ -12,7 +12,9 @@ import os
 import sys
 from pathlib import Path
 
-from tripod_opt.config import Config, ConfigError, load_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import load_config
+from tripod_opt.config.sections import Config
 from tripod_opt.experiment import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Log, prepare, run_experiment
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.outputs.results import ResultsFolderError, check_results_folder

@@ -15,8 +15,8 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from tripod_opt import config
-from tripod_opt.config import BOUNDS, CHOICES, RULES, Config, PhaseConfig
+from tripod_opt.config.rules import BOUNDS, CHOICES, RULES
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 
 # Name suffix → unit, longest first ("_rad_s" before "_s").
 UNITS = (("us_per_rad", "µs/rad"), ("_rad_s", "rad/s"), ("_kgm2", "kg m²"), ("_Nm", "N m"), ("_rad", "rad"),
@@ -185,7 +185,7 @@ def section_table(cls: type, table: str) -> list[str]:
         lines.append(f"| `{f.name}` | {_cell(default)} | {unit_of(f.name)} | {_cell(bound) or '—'} | "
                      f"{_cell(docs[f.name])} |")
     lines.append("")
-    if cls is config.GaitConfig:
+    if cls is GaitConfig:
         lines += section_table(PhaseConfig, "gait.phases")
     for sub, name in nested:
         lines += section_table(sub, name)

@@ -57,7 +57,9 @@ from tripod_opt.checks.verify import (
     verification_summary,
     verify_limits,
 )
-from tripod_opt.config import Config, ConfigError, GaitConfig, PhaseConfig, replace_section
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import replace_section
+from tripod_opt.config.sections import Config, GaitConfig, PhaseConfig
 from tripod_opt.execution.stage import ExecutionResult, check_execution_robot, execute_gaits
 from tripod_opt.model.kinematics import UnreachableError
 from tripod_opt.model.robot import DEFAULT_URDF, Robot, load_robot

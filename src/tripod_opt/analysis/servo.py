@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from tripod_opt.analysis.metrics import GaitAnalysis, trapezoid
-from tripod_opt.config import ServoConfig
+from tripod_opt.config.hardware_sections import ServoConfig
 from tripod_opt.model.robot import BASE_DOF, Robot
 
 JOINT_LABELS = ("hip 1", "knee 1", "hip 2", "knee 2", "hip 3", "knee 3")

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from tripod_opt.analysis.stability import zmp_on_support_line
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.ocp.builder import Rows, Variables
 from tripod_opt.ocp.constraints import ConstraintBlock, Zmp
 from tripod_opt.ocp.problem import GaitOcp

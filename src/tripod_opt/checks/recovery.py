@@ -22,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from tripod_opt.checks.diagnose import Decision, decide
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory, retimed, sample_times

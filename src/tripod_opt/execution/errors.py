@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from tripod_opt.config import RobustnessConfig
+from tripod_opt.config.execution_sections import RobustnessConfig
 from tripod_opt.model.robot import Robot, robot_from_model
 
 BODIES = 7  # trunk, then thigh and shank of legs 1–3: the joints 1 … 7 of the model carry them

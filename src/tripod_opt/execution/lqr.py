@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import expm
 
-from tripod_opt.config import ExecutionConfig
+from tripod_opt.config.execution_sections import ExecutionConfig
 from tripod_opt.execution.linearise import ConstrainedDynamicsJacobian
 from tripod_opt.execution.plan import Grid, Plan
 from tripod_opt.model.robot import Robot

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tripod_opt.config import GripConfig, RobustnessConfig
+from tripod_opt.config.execution_sections import RobustnessConfig
+from tripod_opt.config.hardware_sections import GripConfig
 from tripod_opt.execution.errors import draw_errors, no_errors, perturbed_robot
 from tripod_opt.execution.outcome import assess
 from tripod_opt.execution.plan import Grid, Plan

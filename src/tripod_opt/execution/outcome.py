@@ -21,7 +21,7 @@ import numpy as np
 
 from tripod_opt.analysis.grip.gait import analyse_grip
 from tripod_opt.analysis.servo import JOINT_LABELS
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 from tripod_opt.execution.errors import SampleErrors
 from tripod_opt.execution.plan import Plan
 from tripod_opt.execution.rollout import Event, SampleRun

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tripod_opt.analysis.servo import ServoSpec, available_torque_Nm
-from tripod_opt.config import ExecutionConfig
+from tripod_opt.config.execution_sections import ExecutionConfig
 
 
 @dataclass(frozen=True)

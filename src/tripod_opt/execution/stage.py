@@ -18,7 +18,8 @@ import numpy as np
 
 from tripod_opt.analysis.metrics import GaitAnalysis
 from tripod_opt.analysis.servo import servo_spec
-from tripod_opt.config import Config, ConfigError
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.sections import Config
 from tripod_opt.execution.lqr import design_lqr, plan_state
 from tripod_opt.execution.monte_carlo import NOMINAL, ChunkResult, ExecutionJob, chunks, execution_robot, run_jobs
 from tripod_opt.execution.outcome import FAILURES

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from tripod_opt.config import fixed
+from tripod_opt.config.errors import fixed
 from tripod_opt.model.robot import LegGeometry, Robot, joint_cols
 
 

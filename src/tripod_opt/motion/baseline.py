@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tripod_opt.config import fixed
+from tripod_opt.config.errors import fixed
 from tripod_opt.model.kinematics import (
     UnreachableError,
     check_joint_limits,

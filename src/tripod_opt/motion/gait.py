@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.config import GaitConfig
+from tripod_opt.config.sections import GaitConfig
 
 
 @dataclass(frozen=True)

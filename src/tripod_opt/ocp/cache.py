@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from collections.abc import Callable
 
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.ocp.problem import GaitOcp

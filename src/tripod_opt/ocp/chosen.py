@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.config import Config, PhaseConfig
+from tripod_opt.config.sections import Config, PhaseConfig
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait, build_gait
 from tripod_opt.ocp.problem import GaitOcp

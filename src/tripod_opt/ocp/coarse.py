@@ -19,7 +19,7 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.ocp.cache import problem_for

@@ -50,7 +50,8 @@ import numpy as np
 
 from tripod_opt.analysis.grip.contact import OUT_OF_PLANE, contact_rows, wrench_balance_rows
 from tripod_opt.analysis.grip.gait import least_adhesion_to_hold
-from tripod_opt.config import Config, GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
+from tripod_opt.config.sections import Config
 from tripod_opt.model.kinematics import fk_core, foot_rates_core, hip_to_foot_core, reach_bounds_m
 from tripod_opt.model.robot import BASE_DOF, GRAVITY_W, Robot, joint_rows
 from tripod_opt.motion.gait import Gait

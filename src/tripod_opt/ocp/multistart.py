@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import Robot, joint_rows
 from tripod_opt.motion.assembly import assemble_phase, stack_rows
 from tripod_opt.motion.baseline import baseline_trajectory

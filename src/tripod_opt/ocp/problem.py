@@ -32,7 +32,7 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from tripod_opt.config import Config
+from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import BASE_DOF, Robot
 from tripod_opt.motion.assembly import assemble_phase, stack_rows
 from tripod_opt.motion.gait import Gait, Phase

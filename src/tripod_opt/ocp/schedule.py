@@ -26,7 +26,8 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from tripod_opt.config import Config, phase_duration_bounds
+from tripod_opt.config.sections import Config
+from tripod_opt.config.validation import phase_duration_bounds
 from tripod_opt.motion.gait import Gait, Phase
 
 DURATION_SCALE_S = 1.0  # unit of a stored duration variable

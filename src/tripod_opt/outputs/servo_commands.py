@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tripod_opt.config import ConfigError, ServoConfig
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.hardware_sections import ServoConfig
 from tripod_opt.model.robot import BASE_DOF
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from tripod_opt.config import ConfigError
+from tripod_opt.config.errors import ConfigError
 from tripod_opt.experiment import EXIT_INTERRUPTED
 from tripod_opt.study.report import write_study_outputs
 from tripod_opt.study.runner import run_sweep

@@ -27,7 +27,8 @@ from tripod_opt.analysis.grip.gait import least_adhesion_to_hold
 from tripod_opt.analysis.grip.summary import grip_entry, least_adhesion_by_phase
 from tripod_opt.analysis.metrics import GaitAnalysis, analyse_gait, gait_summary
 from tripod_opt.analysis.servo import servo_spec, servo_summary, size_joints
-from tripod_opt.config import Config, ConfigError
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.sections import Config
 from tripod_opt.execution.stage import execute_gaits
 from tripod_opt.experiment import Log, OptimalRun, Prepared, prepare, run_optimal
 from tripod_opt.model.kinematics import UnreachableError

@@ -36,7 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tripod_opt.config import Config, ConfigError, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import parse_config
+from tripod_opt.config.sections import Config
 from tripod_opt.study.table import DEFAULT_METRICS, metric_name
 
 DERIVED_FIELDS = ("gait.cycle_s",)

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 
 WRENCH_LABELS = ("f_n", "f_tx", "f_ty", "m_x", "m_y")  # per-foot wrench components, in this order
 N_WRENCH = len(WRENCH_LABELS)

@@ -22,7 +22,8 @@ from tripod_opt.analysis.grip.utilisation import (
     friction_utilisation,
 )
 from tripod_opt.analysis.grip.wrench import GravitoInertialWrench, gravito_inertial_wrench
-from tripod_opt.config import GripConfig, validate_grip
+from tripod_opt.config.hardware_sections import GripConfig
+from tripod_opt.config.validation import validate_grip
 from tripod_opt.model.robot import N_LEGS, Robot
 from tripod_opt.motion.trajectory import Trajectory
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from tripod_opt.analysis.grip.gait import GripAnalysis, analyse_grip
 from tripod_opt.analysis.metrics import GaitAnalysis
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 from tripod_opt.model.robot import N_LEGS, Robot
 from tripod_opt.motion.gait import Gait
 from tripod_opt.motion.trajectory import Trajectory

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from tripod_opt.analysis.grip.contact import F_N, F_T
-from tripod_opt.config import GripConfig
+from tripod_opt.config.hardware_sections import GripConfig
 
 
 def _ratio(required: np.ndarray, available: np.ndarray) -> np.ndarray:
