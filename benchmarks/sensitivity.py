@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
-    from tripod_opt.config import load_config
+    from tripod_opt.config.load import load_config
     from tripod_opt.experiment import prepare
     from tripod_opt.ocp.problem import GaitOcp
     from tripod_opt.ocp.sensitivity import moved, sensitivities

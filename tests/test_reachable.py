@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from problems import ROBOT
-from tripod_opt.config import ConfigError, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import parse_config
 from tripod_opt.experiment import REACH_START, prepare
 from tripod_opt.model.kinematics import hip_position, reach_bounds_m
 from tripod_opt.motion.gait import build_gait

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from problems import ROBOT, transfer_schedule
-from tripod_opt.config import ConfigError, parse_config
+from tripod_opt.config.errors import ConfigError
+from tripod_opt.config.load import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.chosen import chosen_config
 from tripod_opt.ocp.problem import GaitOcp

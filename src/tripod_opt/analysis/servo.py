@@ -15,7 +15,7 @@ available − |τ| over the cycle [N m] (negative: by how much it fails), ω₀ 
 required stall torque is the smallest τ_s, at the same ω₀, whose line would hold every sample (a servo to
 shop for: max over samples of |τ| / (1 − |ω|/ω₀) when motoring, |τ| when braking).
 
-The spec comes from `[servo]` (config.ServoConfig); a zero stall torque or no-load speed is the URDF's
+The spec comes from `[servo]` (config.hardware_sections.ServoConfig); a zero stall torque or no-load speed is the URDF's
 effort or velocity limit of that joint, which for the package's robot are an SG90-class micro servo's
 datasheet values (0.18 N m, 0.1 s/60° = 10.47 rad/s).
 """

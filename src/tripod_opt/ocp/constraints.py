@@ -18,7 +18,7 @@ verification (`checks.verify`, through `exact()`: the configured limits,
 without the point buffers) and the elastic infeasibility diagnosis
 (`checks.diagnose`), so what a family claims is checked by one piece of code.
 Adding a family: a subclass here (in `CATALOGUE`) plus its switch in
-`config.ConstraintsConfig` (docs/developing.md).
+`config.ocp_sections.ConstraintsConfig` (docs/developing.md).
 
 Families (docs/optimisation.md has the equations):
 
