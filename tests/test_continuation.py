@@ -59,18 +59,23 @@ def test_a_retry_solves_the_objective_from_the_tau_sq_optimum():
     assert retried.record["used"] and retried.record["reason"] == "Restoration_Failed"
 
 
+def _run_as_if_the_first_solve_ended(monkeypatch, status: str):
+    """run_optimal on a feasible problem whose first solve is made to end with `status` (its x is the optimum)."""
+    cfg = _config(tau_sq=1.0, peak_tau=1.0)
+    prep = experiment.prepare(cfg)
+
+    def ended(ocp, first, cfg, log):
+        return dataclasses.replace(first, status=status, success=False), None
+
+    monkeypatch.setattr(experiment, "best_of_k", ended)
+    return experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
+
+
 def test_run_optimal_solves_a_feasible_problem_again_from_the_feasible_point(monkeypatch):
     """The first solve made to fail by itself (a failed restoration) on a feasible problem: the elastic decision
     (here the last iterate, which satisfies every row) calls it feasible, and the run's optimum is the solve from
     that point, recorded with the first solve and the decision."""
-    cfg = _config(tau_sq=1.0, peak_tau=1.0)
-    prep = experiment.prepare(cfg)
-
-    def failed(ocp, first, cfg, log):
-        return dataclasses.replace(first, status="Restoration_Failed", success=False), None
-
-    monkeypatch.setattr(experiment, "best_of_k", failed)
-    run = experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
+    run = _run_as_if_the_first_solve_ended(monkeypatch, "Restoration_Failed")
     assert run.solved
     assert run.entry["solver"]["start"] == recovery.FEASIBLE_START
     recorded = run.entry["recovery"]
@@ -81,14 +86,7 @@ def test_run_optimal_solves_a_feasible_problem_again_from_the_feasible_point(mon
 
 def test_a_cap_is_not_solved_again(monkeypatch):
     """The same failure as an iteration cap: reported as the cap, with the elastic verdict, and not retried."""
-    cfg = _config(tau_sq=1.0, peak_tau=1.0)
-    prep = experiment.prepare(cfg)
-
-    def capped(ocp, first, cfg, log):
-        return dataclasses.replace(first, status="Maximum_Iterations_Exceeded", success=False), None
-
-    monkeypatch.setattr(experiment, "best_of_k", capped)
-    run = experiment.run_optimal(cfg, prep, experiment.Log(echo=None))
+    run = _run_as_if_the_first_solve_ended(monkeypatch, "Maximum_Iterations_Exceeded")
     assert not run.solved and "retry" not in run.entry["recovery"]
     assert run.entry["verdict"] == "feasible" and run.feasible is not None
     assert "iteration limit (max_iter = 1000)" in run.message and "the problem is feasible" in run.message
