@@ -46,6 +46,11 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
 # a 9 % worse optimum. The fatrop route has its own value (stagewise.NEAR_OPTIMUM_FATROP).
 NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
 
+# Free durations or footholds (`schedule.py`): IPOPT's adaptive barrier. From the baseline at 10 nodes per phase the
+# monotone one took 118 / 32 / 75 iterations (durations / footholds / both free), the adaptive one 83 / 25 / 76, to
+# the same optima (experiments/free_*.toml).
+FREE_SCHEDULE_IPOPT = {"mu_strategy": "adaptive"}
+
 
 class SigintDuringSolve:
     """Ctrl-C during `solve`: IPOPT ends at once and the solve raises KeyboardInterrupt after it returns.

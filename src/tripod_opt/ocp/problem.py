@@ -51,6 +51,7 @@ from tripod_opt.ocp.constraints import (
 from tripod_opt.ocp.costs import CostRows, cost_terms
 from tripod_opt.ocp.ipopt import (
     DEFAULT_IPOPT,
+    FREE_SCHEDULE_IPOPT,
     NEAR_OPTIMUM_IPOPT,
     WARM_START_IPOPT,
     IterationHook,
@@ -544,6 +545,8 @@ class GaitOcp:
         opts = dict(DEFAULT_IPOPT)
         if self.cfg.ocp.hessian == "limited-memory":
             opts["hessian_approximation"] = "limited-memory"
+        if self.schedule.free:  # FREE_SCHEDULE_IPOPT: fewer iterations with free durations or footholds
+            opts.update(FREE_SCHEDULE_IPOPT)
         if warm:
             opts.update(WARM_START_IPOPT)
         elif self.near_optimum:
