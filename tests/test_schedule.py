@@ -15,9 +15,18 @@ from tripod_opt.config.load import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.chosen import chosen_config
 from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.schedule import DURATION_SCALE_S, FOOTHOLD_SCALE_M
 
 BASE = {"gait": {"phases": transfer_schedule()}, "stability": {"zmp_margin_m": 0.005},
         "ocp": {"nodes_per_phase": 3, "trunk": {"mode": "free"}, "ipopt": {"print_level": 0}}}
+
+
+IPOPT_BOUND_RELAX = 1e-8  # IPOPT's default bound_relax_factor
+
+
+def _relaxation(bound, scale: float):
+    """How far IPOPT may leave a bound of a variable stored in units of `scale`: 1e-8 × max(1, |stored bound|)."""
+    return IPOPT_BOUND_RELAX * np.maximum(scale, np.abs(bound))
 
 
 def _config(**ocp) -> dict:
@@ -96,11 +105,17 @@ def test_hessian_equals_differences_of_the_lagrangian_gradient(free):
 
 def test_with_every_bound_collapsed_free_timing_reproduces_the_fixed_optimum():
     """Each phase's duration bounded to [T_k, T_k] and the footholds' boxes to zero: the free problem (per-phase
-    normalised channels, the trunk's continuity through u, the feet from the point vectors) is the fixed one."""
-    fixed_cfg = parse_config(_config())
+    normalised channels, the trunk's continuity through u, the feet from the point vectors) is the fixed one.
+
+    Both are solved on the same barrier path (the fixed problem's monotone one): free schedules otherwise get
+    IPOPT's adaptive barrier (ipopt.FREE_SCHEDULE_IPOPT), which here walks to another local optimum of the same
+    problem (5 % lower at 3 nodes per phase, and the fixed problem re-solved from it stays there), so comparing
+    the two paths would compare local optima, not formulations."""
+    same_path = {"ipopt": {"print_level": 0, "mu_strategy": "monotone"}}
+    fixed_cfg = parse_config(_config(**same_path))
     phases = [[p["duration_s"]] * 2 for p in transfer_schedule()]
     collapsed = parse_config(_config(timing={"free": True, "phase_bounds_s": phases},
-                                     footholds={"free": True, "box_half_m": [[0.0, 0.0]] * 3}))
+                                     footholds={"free": True, "box_half_m": [[0.0, 0.0]] * 3}, **same_path))
     gait = build_gait(fixed_cfg.gait)
     fixed = GaitOcp(ROBOT, gait, fixed_cfg).solve()
     ocp = GaitOcp(ROBOT, gait, collapsed)
@@ -121,9 +136,12 @@ def test_a_free_solution_s_schedule_stays_in_its_bounds_and_its_motion_on_it():
     chosen = ocp.chosen_gait(result.x)
     assert sum(p.duration_s for p in chosen.phases) == pytest.approx(cfg.gait.cycle_s, abs=1e-9)  # a fixed cycle
     for phase, (lo, hi) in zip(chosen.phases, ocp.schedule.duration_bounds_s):
-        assert lo - 1e-9 <= phase.duration_s <= hi + 1e-9
+        # IPOPT relaxes every bound by bound_relax_factor (1e-8) relative and, since 3.14, does not project the
+        # result back (honor_original_bounds = no): a bound holds to that much, not to rounding
+        assert lo - _relaxation(lo, DURATION_SCALE_S) <= phase.duration_s <= hi + _relaxation(hi, DURATION_SCALE_S)
     offset = chosen.footholds_m - ocp.gait.footholds_m
-    assert np.all(np.abs(offset) <= np.array(cfg.ocp.footholds.box_half_m) + 1e-9)
+    edge = np.abs(ocp.gait.footholds_m) + np.array(cfg.ocp.footholds.box_half_m)
+    assert np.all(np.abs(offset) <= np.array(cfg.ocp.footholds.box_half_m) + _relaxation(edge, FOOTHOLD_SCALE_M))
     active = ocp.schedule.active_bounds(chosen)
     assert set(active) == {"durations", "footholds"} and len(active["durations"]) == len(chosen.phases)
     # the motion on the chosen schedule: its phases switch where the schedule says, and the feet are where it put them
