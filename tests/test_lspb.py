@@ -19,11 +19,6 @@ cases = st.tuples(
 )
 
 
-def _sample(q0, qf, T, tb, t):
-    out = [lspb(q0, qf, T, tb, tk) for tk in t]
-    return tuple(np.array([o[k] for o in out]) for k in range(3))
-
-
 @SETTINGS
 @given(cases)
 def test_end_points_and_rest(case):
@@ -90,16 +85,13 @@ def test_velocity_and_position_are_integrals(case):
     q0, qf, T, frac = case
     tb = frac * T
     t = np.unique(np.concatenate([np.linspace(0, T, 2001), [tb, T - tb]]))
-    # the acceleration jumps at the switches: integrate one-sided, piece by piece
-    p, v, a = _sample(q0, qf, T, tb, t)
-    v_int = np.zeros_like(v)
-    p_int = np.zeros_like(p)
-    p_int[0] = q0
-    for k in range(1, t.size):
-        mid = lspb(q0, qf, T, tb, 0.5 * (t[k - 1] + t[k]))[2]  # the acceleration inside the step
-        dt = t[k] - t[k - 1]
-        v_int[k] = v_int[k - 1] + mid * dt
-        p_int[k] = p_int[k - 1] + 0.5 * (v[k - 1] + v[k]) * dt
+    # the acceleration jumps at the switches: integrate one-sided, piece by piece (lspb takes the whole time array
+    # at once: sampled one time at a time, the 2,000 steps cost 0.3 s per example, 17 s per run of this test)
+    p, v, a = lspb(q0, qf, T, tb, t)
+    dt = np.diff(t)[:, None]
+    mid = lspb(q0, qf, T, tb, 0.5 * (t[:-1] + t[1:]))[2]  # the acceleration inside each step
+    v_int = np.vstack([np.zeros_like(v[:1]), np.cumsum(mid * dt, axis=0)])
+    p_int = q0 + np.vstack([np.zeros_like(p[:1]), np.cumsum(0.5 * (v[:-1] + v[1:]) * dt, axis=0)])
     np.testing.assert_allclose(v_int, v, atol=1e-10 * (1 + np.max(np.abs(v))))
     # trapezoid on v has error O(dt² a) per unit time
     dt = T / 2000
