@@ -30,6 +30,7 @@ phases = [
 ]
 [output]
 animation = false
+figures = false
 simulate = false
 [ocp]
 nodes_per_phase = 3
@@ -38,6 +39,12 @@ mode = "free"
 [ocp.ipopt]
 print_level = 0
 """
+# Runs here draw no figures (a run's dozen PNGs cost about 15 s, four times the rest of a small run), except the one
+# test that checks every file of a run is whole, figures included: test_the_command_ends_its_process_at_once_...
+# The figures the README promises, drawn from both gaits (forward_simulation_*.png too when the run simulates).
+FIGURES = ("fig3_decomposition", "fig4_phase2_torques", "fig5_phase3_torques", "torques_cycle", "zmp",
+           "contact_forces", "paths", "gait_strip", "torque_bars", "grip_cycle", "servo")
+PNG_START, PNG_END = b"\x89PNG\r\n\x1a\n", b"\x00\x00\x00\x00IEND\xaeB`\x82"  # signature; the empty IEND chunk
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -74,7 +81,8 @@ def test_check_validates_without_running(tmp_path, capsys):
 
 
 def test_baseline_run_writes_the_contract_whole(tmp_path):
-    cfg_text = BASELINE.read_text().replace("[output]\ndt_s = 0.01", "[output]\ndt_s = 0.01\nanimation = false")
+    cfg_text = BASELINE.read_text().replace("[output]\ndt_s = 0.01",
+                                            "[output]\ndt_s = 0.01\nanimation = false\nfigures = false")
     path = _write(tmp_path, cfg_text)
     results = tmp_path / "results"
     assert cli.main(["run", str(path), "--results-dir", str(results), "--quiet"]) == 0
@@ -92,7 +100,7 @@ def test_baseline_run_writes_the_contract_whole(tmp_path):
     assert data["q"].shape == (k, 9) and data["tau"].shape == (k, 6) and data["contact_forces"].shape == (k, 3, 2)
     assert np.allclose(np.diff(data["t"]), 0.01)
     assert np.isnan(data["zmp_s"]).sum() == 0  # every sample of the paper's gait is in a swing phase
-    for name in ("fig3_decomposition.png", "zmp.png", "report.md", "run.log"):
+    for name in ("report.md", "run.log"):  # the figures: test_the_command_ends_its_process_at_once_...
         assert (out / name).stat().st_size > 0
 
 
@@ -115,6 +123,7 @@ name = "swing_zmp"
 gaits = ["baseline", "optimal"]
 [output]
 animation = false
+figures = false
 [ocp]
 nodes_per_phase = 3
 [ocp.ipopt]
@@ -304,8 +313,9 @@ def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_pa
 
 def test_the_command_ends_its_process_at_once_with_every_file_whole(tmp_path):
     """`cli.entry` (the `tripod-opt` command) skips the interpreter's teardown after `run`: the exit status, the
-    progress lines (piped, so block-buffered) and every file must still be complete, ipopt.log to its last line."""
-    path = _write(tmp_path, SMALL_OPTIMUM)
+    progress lines (piped, so block-buffered) and every file must still be complete, ipopt.log to its last line
+    and each figure (drawn partly in forked children) to its PNG end chunk."""
+    path = _write(tmp_path, SMALL_OPTIMUM.replace("figures = false\n", ""))
     env = {**os.environ, "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     env.pop("PYTHONUNBUFFERED", None)  # a pipe is then block-buffered, as for any user's `| tee`
     done = subprocess.run([sys.executable, "-m", "tripod_opt.cli", "run", str(path), "--results-dir",
@@ -317,6 +327,9 @@ def test_the_command_ends_its_process_at_once_with_every_file_whole(tmp_path):
     assert summary["exit_status"] == done.returncode
     assert (out / "ipopt.log").read_text().rstrip().endswith("EXIT: Optimal Solution Found.")
     assert (out / "run.log").read_text().rstrip().endswith(f"results in {out}/")
+    pngs = {p.stem: p.read_bytes() for p in out.glob("*.png")}
+    assert set(FIGURES) <= set(pngs), sorted(pngs)
+    assert all(data.startswith(PNG_START) and data.endswith(PNG_END) for data in pngs.values())
     bad = subprocess.run([sys.executable, "-m", "tripod_opt.cli", "check", str(_write(tmp_path, "[gait]\nx = 1\n"))],
                          capture_output=True, text=True, env=env, timeout=600)
     assert bad.returncode == 2 and "gait.x" in bad.stderr

@@ -40,24 +40,38 @@ def test_only_a_start_near_an_optimum_gets_the_small_barrier():
     assert not np.allclose(near.x0, baseline.x0)
 
 
-def test_the_fine_grid_from_the_coarse_optimum_reaches_the_same_optimum_in_fewer_iterations():
-    """Free trunk, 5 mm margin, N = 8: from the baseline 36 iterations; from the N = 3 optimum 18, to the same
-    ∫Στ² within 1e-4 (measured)."""
+def test_the_fine_grid_from_the_coarse_optimum_starts_closer_and_solves_in_fewer_iterations():
+    """Free trunk, 5 mm margin, N = 8, from the baseline and from the N = 3 optimum (resampled).
+
+    What does not hang on IPOPT's path: the coarse start is far closer to the fine problem's rows (largest row
+    violation 0.018 against the baseline's 0.5 with the default barrier, 0.034 when the coarse solve took the
+    adaptive barrier to the other family of optima), and both solves end in an optimum whose ∫Στ² is within 5 %
+    of the other's: this NLP has two families of optima 3.1–3.4 % apart (the cold solve lands in the upper one
+    with mu_init = 0.05, the coarse-started one with the adaptive barrier), the baseline is at 3.9 times the
+    optimum. Iterations, measured with the default options on 1 and 2 threads, repeated, and with MUMPS unscaled
+    and AMD-ordered: 18 against 36; with mu_init = 0.05, 28 against 64; with the adaptive barrier 32 against 36:
+    strictly fewer every time, not by a fixed ratio."""
     cfg = config(nodes=8, trunk="free", margin=0.005, limit_rows="screened")
     gait = build_gait(cfg.gait)
-    cold = GaitOcp(ROBOT, gait, cfg).solve()
+    baseline = GaitOcp(ROBOT, gait, cfg)
+    cold = baseline.solve()
     coarse = solve_coarse(ROBOT, gait, cfg, 3)
     assert coarse.result.success and coarse.record()["nodes_per_phase"] == 3
-    fine = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True).solve()
+    started = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True)
+    assert started.row_violation(started.x0) < 0.1 * baseline.row_violation(baseline.x0)
+    fine = started.solve()
     assert cold.success and fine.success
-    assert fine.iterations < 0.75 * cold.iterations
-    assert fine.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=1e-3)
+    assert max(fine.worst_violation.values()) <= 1e-7
+    assert fine.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=0.05)
+    assert fine.iterations < cold.iterations
 
 
 def test_fatrop_solves_the_fine_grid_from_the_coarse_optimum():
     """The fatrop route from the N = 3 optimum at N = 6 (free trunk, 5 mm, the headline's transfer phases):
     with fatrop's default barrier start (1e-3) it stopped unsolved (status 1, 55 iterations); near an optimum it
-    starts at 1e-4 and solves."""
+    starts at 1e-4 and solves. That the result is an optimum of the fine NLP, IPOPT checks: warm-started there on
+    the same NLP, it ends where it started (to 1e-6 in ∫Στ², as in tests/test_stagewise.py; not against a cold
+    solve, whose family of optima is its barrier path's)."""
     cfg = config(nodes=6, trunk="free", margin=0.005, limit_rows="screened", phases=transfer_schedule())
     cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, route="fatrop"))
     gait = build_gait(cfg.gait)
@@ -67,5 +81,8 @@ def test_fatrop_solves_the_fine_grid_from_the_coarse_optimum():
     assert fatrop_options(cfg.ocp.ipopt, fine.near_optimum)["mu_init"] == NEAR_OPTIMUM_FATROP["mu_init"]
     result = fine.solve()
     assert result.success, result.status
-    cold = GaitOcp(ROBOT, gait, cfg).solve()
-    assert result.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=1e-3)
+    assert max(result.worst_violation.values()) <= 1e-7
+    ipopt = GaitOcp(ROBOT, gait, dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, route="lifted")))
+    check = ipopt.solve(warm=result)
+    assert check.success
+    assert check.cost_terms["tau_sq"] == pytest.approx(result.cost_terms["tau_sq"], rel=1e-6)

@@ -9,7 +9,7 @@ from tripod_opt.checks.diagnose import decide, diagnose, elastic_config, solve_e
 from tripod_opt.config import parse_config
 from tripod_opt.experiment import prepare
 from tripod_opt.model.kinematics import hip_position, reach_bounds_m
-from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.problem import SUCCESS, GaitOcp
 from tripod_opt.testing import transfer_schedule
 
 EPSILON_M = 0.03  # shrinks leg 3's annulus to 70 mm: its stance foothold, 76–93 mm from the hip, is out of reach
@@ -57,10 +57,10 @@ def test_a_capped_elastic_solve_names_only_families_with_violated_rows(diagnosed
     shortfall (a capped diagnosis named 37 families with 0 rows)."""
     _, ocp, _, _ = diagnosed
     capped = diagnose(ocp, progress=lambda _m: None, ipopt={"max_iter": 3})
-    assert capped.status == "Maximum_Iterations_Exceeded"
+    assert capped.status not in SUCCESS and capped.iterations == 3  # stopped at the cap this test sets
     assert "reach" in {s.family for s in capped.shortfalls}  # the real conflict is still named
     assert all(s.rows > 0 for s in capped.shortfalls)  # at the same cap the old rule named 9 with 0 rows
-    assert "(elastic re-solve, which itself ended with Maximum_Iterations_Exceeded)" in capped.text()
+    assert f"(elastic re-solve, which itself ended with {capped.status})" in capped.text()
 
 
 def test_the_elastic_solve_has_its_own_budget_not_the_run_s_caps():

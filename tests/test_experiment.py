@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from tripod_opt.config import parse_config
 from tripod_opt.experiment import EXIT_LIMIT_BROKEN, EXIT_OK, drawing_jobs, prepare
 from tripod_opt.model.robot import DEFAULT_URDF
 from tripod_opt.ocp import cache
-from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.problem import SUCCESS, GaitOcp
 from tripod_opt.outputs.servo_commands import read_csv
 
 PHASES = [{"swing_leg": 0, "duration_s": 0.3}, {"swing_leg": 1, "duration_s": 1.7},
@@ -38,6 +39,7 @@ zmp_margin_m = 0.005
 
 [output]
 animation = false
+figures = false
 replay = false
 simulation_dt_s = 0.005
 
@@ -52,6 +54,9 @@ print_level = 0
 """
 
 
+# No figures in these runs: a run's dozen PNGs cost about 15 s of drawing, four times the rest of a small run, and
+# no test here looks at them. They are drawn and checked in tests/test_plots.py and, in a whole run, by
+# tests/test_cli.py::test_the_command_ends_its_process_at_once_with_every_file_whole.
 SMALL_NO_SIMULATION = SMALL.replace('animation = false', 'animation = false\nsimulate = false')
 
 
@@ -109,7 +114,7 @@ def test_same_config_same_summary(tmp_path, capsys):
     assert output_zmp["reached"] == pytest.approx(min(margins) * 1e3, abs=1e-9)
     assert output_zmp["reached"] < output_zmp["required"] == 5.0
     assert first["exit_status"] == EXIT_LIMIT_BROKEN
-    assert first["gaits"]["optimal"]["solver"]["status"] == "Solve_Succeeded"
+    assert first["gaits"]["optimal"]["solver"]["outcome"] == "solved"
     assert "forward_simulation" in first["gaits"]["optimal"] and "verification" in first["gaits"]["optimal"]
     assert first == second
     # open loop, the phases on one upper and one lower foot diverge (measured rates ~47 /s); reported, not raised
@@ -119,16 +124,24 @@ def test_same_config_same_summary(tmp_path, capsys):
     assert all(p["diverged_at_s"] is None for p in restarted.values())
 
 
-def test_a_margin_broken_between_the_points_is_re_solved_until_it_holds(tmp_path):
+@pytest.fixture(scope="module")
+def resolved_run(tmp_path_factory) -> tuple[int, Path]:
+    """The small run without simulation or figures, `ocp.limit_resolves` at its default: its exit status and
+    folder (read by two tests, run once)."""
+    folder = tmp_path_factory.mktemp("resolved")
+    path = folder / "small.toml"
+    path.write_text(SMALL_NO_SIMULATION)
+    return cli.main(["run", str(path), "--results-dir", str(folder), "--quiet"]), folder / "small"
+
+
+def test_a_margin_broken_between_the_points_is_re_solved_until_it_holds(resolved_run):
     """The same coarse run with `ocp.limit_resolves` at its default: the ZMP rows move in by twice the
     shortfall and the warm-started re-solve holds the configured 5 mm on both grids; each round is recorded.
     (Leg 3's reach, 0.01 mm past its annulus between these few points, is still reported.)"""
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL_NO_SIMULATION)
-    cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
-    optimal = json.loads((tmp_path / "small" / "summary.json").read_text())["gaits"]["optimal"]
+    _, out = resolved_run
+    optimal = json.loads((out / "summary.json").read_text())["gaits"]["optimal"]
     rounds = optimal["limit_resolves"]
-    assert 1 <= len(rounds) <= 3 and all(r["status"] == "Solve_Succeeded" for r in rounds)
+    assert 1 <= len(rounds) <= 3 and all(r["status"] in SUCCESS for r in rounds)
     first = rounds[0]
     assert first["moved_in"]["zmp_margin"] == pytest.approx(2 * first["shortfalls"]["zmp_margin"])
     assert "zmp_margin (output grid)" not in optimal["limits"]["broken"]
@@ -180,7 +193,7 @@ def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
     assert status in (0, EXIT_LIMIT_BROKEN)
     assert optimal["solver"]["screened"] == ["velocity_limits", "torque_limits"]
     record = optimal["unscreened"]
-    assert record["crossed"]["velocity_limits"] > 0 and record["status"] == "Solve_Succeeded"
+    assert record["crossed"]["velocity_limits"] > 0 and record["status"] in SUCCESS
     velocity = [c for c in optimal["limits"]["checks"] if c["limit"] == "velocity_limits"]
     assert {c["grid"] for c in velocity} == {"fine", "output"}
     assert not any("velocity_limits" in broken for broken in optimal["limits"]["broken"])
@@ -211,18 +224,16 @@ def test_a_coarse_start_solves_the_coarse_grid_first_and_records_it(tmp_path):
     coarse = optimal["coarse_start"]
     assert coarse["nodes_per_phase"] == 3 and coarse["success"] and coarse["iterations"] > 0
     assert optimal["solver"]["start"] == "coarse-to-fine (from N = 3)"
-    assert optimal["solver"]["status"] == "Solve_Succeeded"
+    assert optimal["solver"]["outcome"] == "solved"
     log = (tmp_path / "small" / "run.log").read_text()
-    assert "coarse grid: Solve_Succeeded" in log and "coarse OCP: " in log
+    assert f"coarse grid: {coarse['status']} after {coarse['iterations']} iterations" in log and "coarse OCP: " in log
 
 
-def test_a_run_without_figures_writes_every_number_and_no_picture(tmp_path):
+def test_a_run_without_figures_writes_every_number_and_no_picture(resolved_run):
     """`output.figures = false` (with no GIF): the same summary, report, trajectories and logs, no PNG, and a log
-    line that says why; with figures on (the other tests) the PNGs are written."""
-    path = tmp_path / "small.toml"
-    path.write_text(SMALL_NO_SIMULATION.replace("animation = false", "animation = false\nfigures = false"))
-    status = cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"])
-    out = tmp_path / "small"
+    line that says why; with figures on (tests/test_cli.py::test_the_command_ends_its_process_at_once_with_every_
+    file_whole) the PNGs are written."""
+    status, out = resolved_run
     assert status in (EXIT_OK, EXIT_LIMIT_BROKEN)
     names = {p.name for p in out.iterdir()}
     assert {"summary.json", "report.md", "run.log", "ipopt.log", "trajectory_baseline.npz",
@@ -263,10 +274,12 @@ def test_an_optimum_the_servos_cannot_follow_exits_4_without_its_command_files(t
     """N = 4 holds every configured limit (exit 0 with the default calibration); with the narrow servo range the
     run is written with the baseline's commands (its own 10 ms samples at every other row) and the replays of
     both gaits, but not the optimum's commands: exit 4, the joint and the time on stderr, in report.md and in
-    summary.json."""
+    summary.json. The reach, which no re-solve moves in, keeps a 50 µm buffer at the points: with the default
+    10 µm it held between them by 1.5 µm only, so another local optimum could have broken it and made the exit
+    status 4 for a reason other than the servos."""
     path = tmp_path / "small.toml"
-    path.write_text(SMALL_NO_SIMULATION.replace("nodes_per_phase = 3", "nodes_per_phase = 4")
-                    .replace("replay = false", "figures = false") + NARROW_SERVO)
+    path.write_text(SMALL_NO_SIMULATION.replace("nodes_per_phase = 3", "nodes_per_phase = 4\nreach_buffer_m = 5e-5")
+                    .replace("replay = false\n", "") + NARROW_SERVO)
     assert cli.main(["run", str(path), "--results-dir", str(tmp_path), "--quiet"]) == EXIT_LIMIT_BROKEN
     folder = tmp_path / "small"
     summary = json.loads((folder / "summary.json").read_text())

@@ -114,7 +114,7 @@ def test_both_routes_reach_the_same_optimum():
     lifted = GaitOcp(ROBOT, gait, cfg).solve()
     reference = GaitOcp(ROBOT, gait, dataclasses.replace(cfg, ocp=dataclasses.replace(cfg.ocp, route="reference")))
     ref = reference.solve()
-    assert lifted.status == ref.status == "Solve_Succeeded"
+    assert lifted.success and ref.success
     assert lifted.cost_terms["tau_sq"] == pytest.approx(ref.cost_terms["tau_sq"], rel=1e-7)
     np.testing.assert_allclose(lifted.x, ref.x, atol=1e-6)
 

@@ -8,6 +8,7 @@ import pytest
 from problems import ROBOT, TRUNK, build, point_forces, point_trajectory, transfer_schedule
 from tripod_opt.analysis.dynamics import analyse_torques
 from tripod_opt.analysis.metrics import analyse_gait, gait_summary, zmp_min_margin_by_phase
+from tripod_opt.checks.diagnose import decide
 from tripod_opt.checks.verify import verify_limits
 from tripod_opt.model.kinematics import foot_rates_core
 from tripod_opt.model.robot import BASE_DOF, joint_rows
@@ -42,9 +43,10 @@ def fine(solved):
 
 
 def test_solve_succeeds(solved):
+    """Solved, with every family's rows held at the constraint points (the promise; which of IPOPT's two success
+    statuses, and after how many iterations, is IPOPT's path)."""
     ocp, result = solved
-    assert result.status == "Solve_Succeeded" and result.success
-    assert 0 < result.iterations < 1000
+    assert result.success and result.outcome == "solved"
     assert set(result.cost_terms) == {"tau_sq", "acc_reg"}
     assert set(result.worst_violation) == {b.family for b in ocp.blocks}
     assert max(result.worst_violation.values()) <= LIMIT_TOL
@@ -143,18 +145,21 @@ def test_optimum_beats_the_baseline(solved, fine):
 
 
 def test_paper_trunk_with_zmp_is_infeasible():
-    """The paper's trunk line and footholds put the ZMP outside the support line in the swing of leg 2."""
+    """The paper's trunk line and footholds put the ZMP outside the support line in the swing of leg 2: no
+    optimum, and the elastic problem's decision is "infeasible", naming the ZMP in that swing (phase 1) only.
+    (How IPOPT ends, and how far each family is off at its last iterate, is IPOPT's path.)"""
     ocp = build(nodes=3, ipopt={"max_iter": 200})
     result = ocp.solve()
-    assert not result.success
-    assert result.status != "Solve_Succeeded"
-    assert result.worst_violation["zmp"] > 1e-3  # N·m, the ZMP family is what cannot be met
+    assert not result.success and result.outcome != "solved"
+    decision = decide(ocp, result, progress=lambda _m: None)
+    assert decision.verdict == "infeasible"
+    assert {(s.family, s.phase) for s in decision.diagnosis.shortfalls} == {("zmp", 1)}
 
 
 def test_paper_trunk_without_zmp_solves():
     ocp = build(nodes=3, constraints={"zmp": False}, ipopt={"max_iter": 300})
     result = ocp.solve()
-    assert result.status == "Solve_Succeeded"
+    assert result.success
     assert max(result.worst_violation.values()) <= LIMIT_TOL
     assert result.cost_terms["tau_sq"] < ocp.cost_terms(ocp.x0)["tau_sq"]
 
@@ -164,7 +169,7 @@ def test_peak_torque_epigraph_bounds_every_point_and_is_tight():
     ocp = build(nodes=3, constraints={"zmp": False}, weights={"tau_sq": 0.0, "peak_tau": 1.0, "acc_reg": 1e-6},
                 ipopt={"max_iter": 300})
     result = ocp.solve()
-    assert result.status == "Solve_Succeeded"
+    assert result.success and max(result.worst_violation.values()) <= LIMIT_TOL
     (tau,) = ocp.values(result.x, ocp.points.tau)
     peak = result.cost_terms["peak_tau"]
     assert np.abs(tau).max() <= peak + 1e-9
@@ -177,6 +182,9 @@ def test_peak_torque_epigraph_bounds_every_point_and_is_tight():
 
 
 def test_a_warm_start_after_a_margin_change_follows_the_optimum_in_fewer_iterations(solved):
+    """Fewer iterations by a wide margin: 7 warm against 30 cold, the same on 1 and 2 threads and with MUMPS
+    unscaled and AMD-ordered; 8 against 43 with mu_init = 0.05 and 8 against 36 with the adaptive barrier (where
+    the first solve lands in the other family of optima, 1.685e-3: the warm one follows it there too)."""
     ocp, result = solved
     moved = ocp.with_config(build(nodes=NODES, trunk="free", margin=MARGIN_M + 0.001, phases=transfer_schedule()).cfg)
     warm = moved.solve(warm=result)
@@ -213,8 +221,7 @@ def test_a_stop_request_ends_the_solve_with_its_status(solved):
     ocp, _ = solved
     seen = []
     stopped = ocp.solve(progress=seen.append, should_stop=lambda: len(seen) >= 3)
-    assert stopped.stopped and not stopped.success
-    assert stopped.status == "User_Requested_Stop"
+    assert stopped.stopped and not stopped.success and stopped.outcome == "stopped"
     assert len(seen) == 3
 
 

@@ -145,17 +145,21 @@ def test_carried_states_hold_the_start_state_and_the_epigraph(every_term):
 
 
 def test_fatrop_reaches_ipopts_optimum():
-    """On the package's default NLP (screened limit rows). Which of the NLP's two families of optima a solver
-    reaches from the baseline depends on its barrier path: with every limit row at N = 3 IPOPT's monotone barrier
-    lands in the lower one (∫Στ² 1.687e-3), fatrop and IPOPT's adaptive barrier in the upper (1.774e-3)."""
+    """On the package's default NLP (screened limit rows): fatrop's solution, given to IPOPT on the same NLP as a
+    primal-dual warm start, passes IPOPT's own optimality test, so IPOPT ends where it started (measured: at
+    once, 0 iterations). Not a comparison with a cold IPOPT solve: which of the NLP's two families of optima a
+    solver reaches from the baseline depends on its barrier path (with every limit row at N = 3 IPOPT's monotone
+    barrier lands in the lower one, ∫Στ² 1.687e-3, fatrop and IPOPT's adaptive barrier in the upper, 1.774e-3),
+    so such a comparison would pass or fail with the path. 1e-6: a few barrier steps from μ = 1e-6 (the warm
+    start's) move ∫Στ² by far less; another optimum is 5 % away."""
     cfg = config(nodes=3, trunk="free", margin=0.005, phases=transfer_schedule(), limit_rows="screened")
     gait = build_gait(cfg.gait)
-    ipopt = GaitOcp(ROBOT, gait, cfg).solve()
     fatrop = GaitOcp(ROBOT, gait, _route(cfg, "fatrop")).solve()
-    assert ipopt.success and fatrop.success
-    assert fatrop.cost_terms["tau_sq"] == pytest.approx(ipopt.cost_terms["tau_sq"], rel=1e-3)
+    assert fatrop.success and fatrop.iterations > 0
     assert max(fatrop.worst_violation.values()) <= 1e-8
-    assert fatrop.iterations > 0 and fatrop.x.size == ipopt.x.size
+    ipopt = GaitOcp(ROBOT, gait, cfg).solve(warm=fatrop)
+    assert ipopt.success and ipopt.x.size == fatrop.x.size
+    assert ipopt.cost_terms["tau_sq"] == pytest.approx(fatrop.cost_terms["tau_sq"], rel=1e-6)
 
 
 def test_config_refuses_fatrop_without_the_exact_hessian():

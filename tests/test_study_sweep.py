@@ -79,7 +79,7 @@ def test_sweep_records_failures_resumes_and_writes(study_file, tmp_path):
     assert status == {0: "solved", 1: "solved", 2: "unsolved", 3: "bad_input"}
     assert "✓" in log.getvalue() and "✗" in log.getvalue()
     unsolved = second.records[2]
-    assert unsolved["gaits"]["optimal"]["solver"]["status"] == "Maximum_Iterations_Exceeded"
+    assert unsolved["gaits"]["optimal"]["solver"]["outcome"] == "capped"
     # an iteration cap is reported as such (issue 10): no elastic diagnosis, the cap in the point's message
     assert "diagnosis" not in unsolved["gaits"]["optimal"]
     assert unsolved["gaits"]["optimal"]["failure"]["outcome"] == "capped" and "iteration limit" in unsolved["message"]

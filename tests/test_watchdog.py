@@ -53,7 +53,10 @@ def test_zero_switches_a_rule_off():
 
 def test_a_solve_the_watchdog_stops_says_so():
     """The paper's trunk line with a 5 mm ZMP margin is infeasible; IPOPT does not find the rows feasible, and
-    the watchdog stops it at the end of its first window instead of running on to IPOPT's own verdict."""
+    the watchdog stops it at the end of its first window instead of running on to IPOPT's own verdict. Not IPOPT's
+    path: no motion on the paper's trunk line satisfies the rows, and IPOPT's iterates stayed 0.20–0.26 (scaled)
+    from feasibility, 20 times the stall threshold, with the default options, mu_init = 0.05, MUMPS unscaled and
+    AMD-ordered, and the adaptive barrier, on 1 and 2 threads; none reached IPOPT's own verdict in the window."""
     ocp = build(nodes=3, margin=0.005, phases=transfer_schedule())
     result = ocp.solve()
     assert not result.success and result.outcome == "stalled"
