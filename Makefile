@@ -22,9 +22,11 @@ demo: $(STAMP) ext
 	$(BIN)/tripod-opt run experiments/paper_baseline.toml
 	$(BIN)/tripod-opt run experiments/optimal_gait.toml
 
+# pytest on two processes (pytest-xdist); --dist loadfile keeps each test module in one process, so its
+# module-scoped fixtures (the built and solved problems the module's tests share) are built once
 test: $(STAMP) ext
 	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks
