@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from tripod_opt.model.kinematics import (
@@ -184,6 +184,8 @@ def test_foot_rates_match_finite_differences(pose, pose_d, pose_dd, q_leg, q_d, 
 @SETTINGS
 @given(pose=poses, pose_d=rates3, pose_dd=rates3, leg=legs, frac=st.floats(0, 1), direction=angle,
        branch=st.sampled_from([-1, 1]))
+@example(pose=np.array([0.0, 0.0, 3.0]), pose_d=np.array([1.0, -2.5, 1.0]), pose_dd=np.array([3.0, 3.0, 0.0]), leg=0,
+         frac=0.0, direction=0.0, branch=1)  # where second-order differences missed (below)
 def test_stance_leg_rates_match_finite_differences_of_ik(pose, pose_d, pose_dd, leg, frac, direction, branch):
     """Foot fixed, trunk moving: d/dt and d²/dt² of IK(pose(t), foot) equal leg_rates."""
     pose_d = pose_d * np.array([0.05, 0.05, 1.0])
@@ -193,11 +195,14 @@ def test_stance_leg_rates_match_finite_differences_of_ik(pose, pose_d, pose_dd, 
     def ik(t):
         return inverse_kinematics(geometry, pose + pose_d * t + 0.5 * pose_dd * t**2, target, branch, leg + 1)
 
+    # fourth-order central differences, as for the foot above: the second-order ones missed θ̇ by h² θ‴/6 =
+    # 1.5e-5 rad/s (against the 1e-5 tolerance) near the inner reach boundary at a 1 rad/s yaw rate (the
+    # @example, drawn once by hypothesis); there these miss by 2e-10 rad/s and 1.3e-7 rad/s²
     h = 1e-4
-    qm, q0, qp = ik(-h), ik(0.0), ik(h)
+    q0, (qm, qp), (q2m, q2p) = ik(0.0), (ik(-h), ik(h)), (ik(-2 * h), ik(2 * h))
     unwrap = lambda x: np.arctan2(np.sin(x), np.cos(x))  # noqa: E731
-    qd_fd = unwrap(qp - qm) / (2 * h)
-    qdd_fd = (unwrap(qp - q0) - unwrap(q0 - qm)) / h**2
+    qd_fd = (8 * unwrap(qp - qm) - unwrap(q2p - q2m)) / (12 * h)
+    qdd_fd = (16 * (unwrap(qp - q0) - unwrap(q0 - qm)) - (unwrap(q2p - q0) - unwrap(q0 - q2m))) / (12 * h**2)
     rates = leg_rates(geometry, pose, pose_d, pose_dd, q_leg)
     np.testing.assert_allclose(rates.qd, qd_fd, rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(rates.qdd, qdd_fd, rtol=1e-3, atol=2e-3)
