@@ -308,8 +308,7 @@ def test_a_free_schedule_run_reports_its_choice_and_runs_everything_on_it(tmp_pa
     schedule (its phases switch where it chose), and the fixed re-solve keeps the free optimum's ∫Στ²."""
     path = tmp_path / "small.toml"
     path.write_text(SMALL_NO_SIMULATION.replace('mode = "free"\n', 'mode = "free"\n\n[ocp.timing]\nfree = true\n\n'
-                                                 '[ocp.footholds]\nfree = true\n').replace(
-        "replay = false", "replay = false\nfigures = false"))
+                                                 '[ocp.footholds]\nfree = true\n'))
     status = cli.main(["run", str(path), "--results-dir", str(tmp_path / "results"), "--quiet"])
     assert status in (EXIT_OK, EXIT_LIMIT_BROKEN)  # 3 nodes per phase: a limit may cross between the points
     folder = tmp_path / "results" / "small"
