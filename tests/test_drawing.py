@@ -26,6 +26,10 @@ def _pid_figure(path: Path) -> Path:
 
 def test_every_job_runs_once_and_writes_its_file(tmp_path, monkeypatch):
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    # draw_all forks only while this process runs one thread; a thread an earlier test left in this pytest
+    # worker (a Dask or browser client) would turn it serial, so the fork branch is pinned here and the serial
+    # one has its own test below
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
     jobs = [lambda k=k: _pid_figure(tmp_path / f"f{k}.png") for k in range(5)]
     draw_all(jobs, workers=2)
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"f{k}.png" for k in range(5)]
@@ -35,8 +39,24 @@ def test_every_job_runs_once_and_writes_its_file(tmp_path, monkeypatch):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
+def test_with_another_thread_running_the_jobs_run_here_one_after_another(tmp_path, monkeypatch):
+    """fork() copies only the calling thread: a lock another thread holds would stay locked in the child."""
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        draw_all([lambda k=k: _pid_figure(tmp_path / f"f{k}.png") for k in range(3)], workers=2)
+    finally:
+        release.set()
+        other.join()
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"f{k}.png" for k in range(3)]
+    assert {p.read_text() for p in tmp_path.glob("*.pid")} == {str(os.getpid())}
+
+
 def test_a_failing_job_in_a_child_raises_here_and_leaves_no_partial_file(tmp_path, monkeypatch, capfd):
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)  # the fork branch, as above
     jobs = [lambda: _figure(tmp_path / "ok.png"), lambda: _figure(tmp_path / "bad.png", fail=True)]
     with pytest.raises(ValueError, match="cannot draw bad.png"):
         draw_all(jobs, workers=2)  # the failing job is the child's: re-run here, its error raised here
