@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 PEERS_VENV := .venv-peers
 PEERS_STAMP := $(PEERS_VENV)/.installed
 
-.PHONY: demo test lint bench robustness peers mujoco ext clean
+.PHONY: demo test test-slow lint bench robustness peers mujoco ext clean
 
 EXT_LIB := src/tripod_opt/model/_rnea2.so
 EXT_DEPS := $(VENV)/.ext-installed
@@ -23,10 +23,15 @@ demo: $(STAMP) ext
 	$(BIN)/tripod-opt run experiments/optimal_gait.toml
 
 # pytest on two processes (pytest-xdist); --dist loadfile keeps each test module in one process, so its
-# module-scoped fixtures (the built and solved problems the module's tests share) are built once
+# module-scoped fixtures (the built and solved problems the module's tests share) are built once.
+# The checks marked slow (the robustness cases re-run with IPOPT's path perturbed, a study swept end to end,
+# a whole run with every figure) are `make test-slow`; CI (.ci/run) runs both.
 test: $(STAMP) ext
 	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slow"
+
+test-slow: $(STAMP) ext
+	$(BIN)/python -m pytest -n 2 -m slow  # --dist load: tests of one module in parallel
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

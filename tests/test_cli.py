@@ -313,6 +313,7 @@ def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_pa
     assert sorted(p.name for p in final.parent.iterdir()) == ["exp"]  # the old copy removed too
 
 
+@pytest.mark.slow  # a whole run with every figure and animation drawn (about 15 s)
 def test_the_command_ends_its_process_at_once_with_every_file_whole(tmp_path):
     """`cli.entry` (the `tripod-opt` command) skips the interpreter's teardown after `run`: the exit status, the
     progress lines (piped, so block-buffered) and every file must still be complete, ipopt.log to its last line

@@ -56,6 +56,7 @@ PERTURBED = {
 }
 
 
+@pytest.mark.slow  # two whole fast suites in subprocesses (about 50 s)
 @pytest.mark.parametrize("name", PERTURBED)
 def test_the_fast_cases_keep_their_outcomes_when_ipopts_path_changes(name):
     ipopt, threads = PERTURBED[name]

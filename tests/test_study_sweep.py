@@ -59,6 +59,7 @@ def study_file(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow  # four points on a Dask cluster, run three times, and the study's figures (about 25 s)
 def test_sweep_records_failures_resumes_and_writes(study_file, tmp_path):
     spec = load_study(study_file)
     results = tmp_path / "results"
