@@ -74,8 +74,12 @@ CASES: tuple[Case, ...] = (
     Case("cycle_9s", {"gait": {"phases": _phases((1, 2, 3), 0.4, 2.6)}}),
     Case("no_transfer", {"gait": {"phases": _phases((1, 2, 3), 0.0, 2.0)}}),
     Case("transfer_0.6s", {"gait": {"phases": _phases((1, 2, 3), 0.6, 1.4)}}),
-    Case("knee_branch_all_plus", {"robot": {"knee_branch": [1, 1, 1]}}),
-    Case("knee_branch_flipped", {"robot": {"knee_branch": [-1, -1, -1]}}),
+    # each knee's servo horn turned with its branch, as a builder would mount it: the default calibration's
+    # offsets (−1.45, +1.45, +1.45 rad) fit the default branch only, and a knee 96° the other way is out of pulse range
+    Case("knee_branch_all_plus", {"robot": {"knee_branch": [1, 1, 1]},
+                                  "servo": {"horn_offset_rad": [0.0, 1.45, 0.0, 1.45, 0.0, 1.45]}}),
+    Case("knee_branch_flipped", {"robot": {"knee_branch": [-1, -1, -1]},
+                                 "servo": {"horn_offset_rad": [0.0, -1.45, 0.0, -1.45, 0.0, -1.45]}}),
     Case("zmp_margin_0", {"stability": {"zmp_margin_m": 0.0}}),
     Case("zmp_margin_8mm", {"stability": {"zmp_margin_m": 0.008}}),
     Case("grid_6", {"ocp": {"nodes_per_phase": 6}}),
