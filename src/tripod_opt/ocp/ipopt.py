@@ -47,8 +47,8 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
 NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
 
 # Free durations or footholds (`schedule.py`): IPOPT's adaptive barrier. From the baseline at 10 nodes per phase the
-# monotone one took 118 / 32 / 75 iterations (durations / footholds / both free), the adaptive one 83 / 25 / 76, to
-# the same optima (experiments/free_*.toml).
+# monotone one took 118 / 32 / 75 iterations (durations / footholds / both free), the adaptive one 83 / 25 / 76
+# (experiments/free_*.toml), to the same optima but durations free's, 0.6 % lower (9.403e-4 against 9.460e-4).
 FREE_SCHEDULE_IPOPT = {"mu_strategy": "adaptive"}
 
 
