@@ -25,7 +25,7 @@ demo: $(STAMP) ext
 # pytest on two processes (pytest-xdist); --dist loadfile keeps each test module in one process, so its
 # module-scoped fixtures (the built and solved problems the module's tests share) are built once.
 # The checks marked slow (the robustness cases re-run with IPOPT's path perturbed, a study swept end to end,
-# a whole run with every figure) are `make test-slow`; CI (.ci/run) runs both.
+# a whole run with every figure, two end-to-end diagnoses) are `make test-slow`; CI (.ci/run) runs both.
 test: $(STAMP) ext
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slow"

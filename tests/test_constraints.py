@@ -407,6 +407,7 @@ def _with_window(cfg, on: bool = True):
         **dataclasses.asdict(cfg.ocp.constraints), trunk_window=on)))
 
 
+@pytest.mark.slow  # three solves and an elastic diagnosis (about 10 s)
 def test_a_new_family_is_enforced_verified_and_diagnosed():
     """The headline's free-trunk schedule (4 nodes) moves the trunk to x ≈ −21 mm in the swing of leg 3;
     a family asking x ≥ 0 there is imposed by the OCP, checked by the verification and named by the

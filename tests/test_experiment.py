@@ -201,6 +201,7 @@ def test_a_screened_limit_that_binds_is_put_back_and_held(tmp_path):
     assert "screened limits crossed (velocity_limits by" in log
 
 
+@pytest.mark.slow  # a whole run, its fallback solve with every row and the elastic diagnosis (about 9 s)
 def test_a_screened_limit_that_cannot_hold_is_diagnosed(tmp_path):
     """With the URDF's effort limit cut from 0.18 to 0.012 N·m (the headline optimum peaks at 27.7 mN·m) the
     screened solve succeeds and crosses it, and the problem with every row cannot hold: the run ends as an
