@@ -103,11 +103,15 @@ def test_every_relaxed_row_starts_satisfied_and_relaxes_only_finite_sides(diagno
 
 
 def test_decide_calls_an_out_of_reach_foothold_infeasible_and_names_reach(diagnosed):
+    """... and shows its progress: the elastic solve's iterations reach the hook, its end a log line."""
     _, ocp, result, _ = diagnosed
-    decision = decide(ocp, result, progress=lambda _m: None)
+    lines, seen = [], []
+    decision = decide(ocp, result, progress=lines.append, iterations=seen.append)
     assert decision.verdict == "infeasible" and decision.point is None
     assert {s.family for s in decision.diagnosis.shortfalls} == {"reach"}
     assert decision.text() == decision.diagnosis.text()
+    assert [it.number for it in seen] == list(range(decision.diagnosis.iterations + 1))
+    assert f"after {decision.diagnosis.iterations} iterations" in lines[-1]
 
 
 def test_decide_calls_a_feasible_problem_feasible_with_a_point_that_satisfies_every_row():

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import casadi as ca
@@ -34,7 +35,7 @@ from tripod_opt.config.sections import Config
 from tripod_opt.ocp.builder import Rows, Variables
 from tripod_opt.ocp.constraints import ConstraintBlock, Zmp
 from tripod_opt.ocp.problem import GaitOcp
-from tripod_opt.ocp.result import SUCCESS, OcpResult
+from tripod_opt.ocp.result import SUCCESS, Iteration, OcpResult
 
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
 # ρ per unit of scaled slack, against the objective normalised to ≈ 1 and weighted by OBJECTIVE_WEIGHT. Exact
@@ -196,12 +197,13 @@ class ElasticSolve:
 
 
 def solve_elastic(ocp: GaitOcp, progress=print, ipopt: dict | None = None,
-                  limit_rows: str | None = None) -> ElasticSolve:
-    """Build and solve the elastic problem of `ocp` from the same initial guess (`elastic_config`)."""
+                  limit_rows: str | None = None, iterations: Callable[[Iteration], None] | None = None) -> ElasticSolve:
+    """Build and solve the elastic problem of `ocp` from the same initial guess (`elastic_config`); `iterations`
+    is the solve's progress hook (a log line every few IPOPT iterations in a run)."""
     relaxation = Elastic()
     elastic = GaitOcp(ocp.robot, ocp.gait, elastic_config(ocp.cfg, ipopt, limit_rows), bridge=ocp.bridge,
                       relaxation=relaxation, catalogue=tuple(type(f) for f in ocp.families), progress=progress)
-    return ElasticSolve(elastic, relaxation, elastic.solve())
+    return ElasticSolve(elastic, relaxation, elastic.solve(progress=iterations))
 
 
 def diagnosis_of(solve: ElasticSolve) -> Diagnosis:
@@ -247,9 +249,12 @@ def diagnose(ocp: GaitOcp, progress=print, ipopt: dict | None = None) -> Diagnos
     return _elastic(ocp, progress, ipopt)[0]
 
 
-def _elastic(ocp: GaitOcp, progress, ipopt: dict | None) -> tuple[Diagnosis, ElasticSolve]:
+def _elastic(ocp: GaitOcp, progress, ipopt: dict | None,
+             iterations: Callable[[Iteration], None] | None = None) -> tuple[Diagnosis, ElasticSolve]:
     progress("diagnosing: solving the elastic problem (every constraint row relaxed with a penalised slack)")
-    solve = solve_elastic(ocp, progress, ipopt, limit_rows="all")
+    solve = solve_elastic(ocp, progress, ipopt, limit_rows="all", iterations=iterations)
+    progress(f"the elastic problem: {solve.result.status} after {solve.result.iterations} iterations "
+             f"({solve.result.solve_time_s:.2f} s)")
     return diagnosis_of(solve), solve
 
 
@@ -290,13 +295,15 @@ class Decision:
                 **({"elastic": self.diagnosis.as_dict()} if self.diagnosis is not None else {})}
 
 
-def decide(ocp: GaitOcp, result: OcpResult, progress=print) -> Decision:
+def decide(ocp: GaitOcp, result: OcpResult, progress=print,
+           iterations: Callable[[Iteration], None] | None = None) -> Decision:
     """The elastic problem's decision on `result`, a solve of `ocp` that ended without an optimum (any way:
-    IPOPT's infeasibility verdict, a failed restoration, a cap, the watchdog, a numerical failure)."""
+    IPOPT's infeasibility verdict, a failed restoration, a cap, the watchdog, a numerical failure); `iterations`
+    is the elastic solve's progress hook."""
     started = time.perf_counter()
     if result.row_violation <= FEASIBLE_TOL:
         return Decision("feasible", None, (ocp, result.x), "the last iterate", 0.0)
-    diagnosis, solve = _elastic(ocp, progress, None)
+    diagnosis, solve = _elastic(ocp, progress, None, iterations)
     seconds = time.perf_counter() - started
     if diagnosis.shortfalls and solve.solved:
         return Decision("infeasible", diagnosis, None, "", seconds)

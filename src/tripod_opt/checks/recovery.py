@@ -74,7 +74,7 @@ def settle(robot: Robot, gait: Gait, cfg: Config, ocp: GaitOcp, result: OcpResul
         return Settled(ocp, result)
     log(f"no optimum: IPOPT ended with {result.status} ({result.outcome}) after {result.iterations} iterations, "
         f"largest row violation {result.row_violation:.2e}; the elastic problem decides whether the rows can hold")
-    decision = decide(ocp, result, progress=log)
+    decision = decide(ocp, result, progress=log, iterations=progress)
     log(decision.text().splitlines()[0])
     record = {"first_solve": _first(result), "decision": decision.as_dict()}
     if decision.verdict != "feasible" or result.outcome in ("capped", "stopped") or not retry:
