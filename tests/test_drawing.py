@@ -28,7 +28,7 @@ def test_every_job_runs_once_and_writes_its_file(tmp_path, monkeypatch):
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     # draw_all forks only while this process runs one thread; a thread an earlier test left in this pytest
     # worker (a Dask or browser client) would turn it serial, so the fork branch is pinned here and the serial
-    # one has its own test below
+    # one has its own test (test_with_another_thread_alive_it_draws_serially)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     jobs = [lambda k=k: _pid_figure(tmp_path / f"f{k}.png") for k in range(5)]
     draw_all(jobs, workers=2)
@@ -37,21 +37,6 @@ def test_every_job_runs_once_and_writes_its_file(tmp_path, monkeypatch):
     if hasattr(os, "fork"):
         assert len(pids) == 2 and str(os.getpid()) in pids  # this process and one child
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
-
-
-def test_with_another_thread_running_the_jobs_run_here_one_after_another(tmp_path, monkeypatch):
-    """fork() copies only the calling thread: a lock another thread holds would stay locked in the child."""
-    monkeypatch.setattr(os, "cpu_count", lambda: 2)
-    release = threading.Event()
-    other = threading.Thread(target=release.wait)
-    other.start()
-    try:
-        draw_all([lambda k=k: _pid_figure(tmp_path / f"f{k}.png") for k in range(3)], workers=2)
-    finally:
-        release.set()
-        other.join()
-    assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"f{k}.png" for k in range(3)]
-    assert {p.read_text() for p in tmp_path.glob("*.pid")} == {str(os.getpid())}
 
 
 def test_a_failing_job_in_a_child_raises_here_and_leaves_no_partial_file(tmp_path, monkeypatch, capfd):
@@ -65,6 +50,7 @@ def test_a_failing_job_in_a_child_raises_here_and_leaves_no_partial_file(tmp_pat
 
 
 def test_with_another_thread_alive_it_draws_serially(tmp_path, monkeypatch):
+    """fork() copies only the calling thread: a lock another thread holds would stay locked in the child."""
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
     stop = threading.Event()
     worker = threading.Thread(target=stop.wait)
@@ -74,4 +60,5 @@ def test_with_another_thread_alive_it_draws_serially(tmp_path, monkeypatch):
     finally:
         stop.set()
         worker.join()
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [f"f{k}.png" for k in range(3)]
     assert {p.read_text() for p in tmp_path.glob("*.pid")} == {str(os.getpid())}
