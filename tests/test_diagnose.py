@@ -82,7 +82,8 @@ def test_the_elastic_solve_has_every_limit_row_and_the_adaptive_barrier_unless_c
 def test_every_relaxed_row_starts_satisfied_and_relaxes_only_finite_sides(diagnosed):
     """Each slack starts at the violation it relaxes at the initial guess, so every relaxed row holds there (the
     start violates the original rows: leg 3's foothold is out of reach); a one-sided row stays one row, a
-    two-sided one becomes two, and each block has one slack per phase (held as tied copies, one per row)."""
+    two-sided one becomes two, and each family has one slack per phase, held as one copy per constraint point
+    (shared by the family's rows there) tied in a chain."""
     _, ocp, _, _ = diagnosed
     solve = solve_elastic(ocp, progress=lambda _m: None, limit_rows=ocp.cfg.ocp.limit_rows)
     elastic = solve.ocp
@@ -91,12 +92,16 @@ def test_every_relaxed_row_starts_satisfied_and_relaxes_only_finite_sides(diagno
     sides = sum(int(np.isfinite(b.lower).sum() + np.isfinite(b.upper).sum()) for b in relaxed)
     kept = sum(b.size for b, rows in zip(elastic.blocks, elastic.block_rows) if rows is not None)
     continuity = ocp.g.numel() - sum(b.size for b in ocp.blocks)
-    chains = sum(b.size - np.unique(b.phase).size for b in relaxed)  # copies of a phase's slack tied in a chain
+    points = {(b.family, int(p), float(t)) for b in relaxed for p, t in zip(b.phase, b.time_s)}
+    groups = {(family, phase) for family, phase, _ in points}
+    chains = len(points) - len(groups)  # the copies of a (family, phase) tied one to the next
     assert elastic.g.numel() == continuity + kept + sides + chains
-    for r in solve.relaxation.slacks:  # one slack per phase: its copies start equal
+    starts: dict[tuple[str, int], set[float]] = {}
+    for r in solve.relaxation.slacks:  # one slack per family and phase: all its copies start equal
         start = elastic.values(elastic.x0, r.slack)[0].ravel()
         for phase in np.unique(r.block.phase):
-            assert np.ptp(start[r.block.phase == phase]) == 0.0
+            starts.setdefault((r.block.family, int(phase)), set()).update(start[r.block.phase == phase])
+    assert starts.keys() == groups and all(len(values) == 1 for values in starts.values())
     g = elastic.values(elastic.x0, elastic.g)[0].ravel()
     at = np.concatenate([np.arange(elastic.g.numel())[r.rows] for r in solve.relaxation.slacks])
     assert np.max(np.maximum(elastic.lbg[at] - g[at], g[at] - elastic.ubg[at])) <= 1e-12

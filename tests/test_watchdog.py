@@ -66,5 +66,7 @@ def test_a_solve_the_watchdog_stops_says_so():
     ocp = build(nodes=3, margin=0.005, phases=transfer_schedule())
     result = ocp.solve()
     assert not result.success and result.outcome == "stalled"
-    assert result.iterations < ocp.cfg.ocp.stall_iterations
+    # the first window: iterations 0 … W − 1, or 1 … W when the start's own iterate (bound-pushed into the
+    # interior) is at or below the start's objective
+    assert result.iterations <= ocp.cfg.ocp.stall_iterations
     assert result.row_violation > STALL_VIOLATION

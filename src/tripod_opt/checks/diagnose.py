@@ -40,21 +40,21 @@ from tripod_opt.ocp.result import SUCCESS, Iteration, OcpResult
 SLACK_TOL = 1e-6  # scaled units: rows with less slack than this count as satisfied
 # ρ per unit of scaled slack, against the objective normalised to ≈ 1 and weighted by OBJECTIVE_WEIGHT. Exact
 # while ρ exceeds OBJECTIVE_WEIGHT × the sum of the multipliers of the rows one slack relaxes: at the optima of
-# benchmarks/robustness.py the largest row multiplier was 0.13 (a phase's group has ≤ 150 rows: sum ≤ 20, so
-# ρ = 1 leaves a factor 50). With ρ = 1e3 the elastic problem was a pure feasibility problem to IPOPT's scaling:
-# 140 iterations and 12 s at 4 nodes per phase (ending "acceptable") and 200–700 at 10, against 61 and 46.
+# benchmarks/robustness.py the largest row multiplier was 0.13 (a family's group in one phase has ≤ ~500 relaxed
+# rows at 10 nodes per phase — six joints' two sides at 41 points: sum ≤ 65, so ρ = 1 leaves a factor 15). With
+# ρ = 1e3 the elastic problem was a pure feasibility problem to IPOPT's scaling: 140 iterations and 12 s at 4
+# nodes per phase (ending "acceptable") and 200–700 at 10, against 61 and 46.
 ELASTIC_PENALTY = 1.0
 OBJECTIVE_WEIGHT = 1e-3  # what is left of the original objective in the elastic one
 
 
 @dataclass(frozen=True)
 class Relaxed:
-    """The slack of one block: one s ≥ 0 per phase, relaxing the finite sides of all the block's rows in that
-    phase, lb − s ≤ row ≤ ub + s (scaled rows). It is stored as one copy per row, the copies of a phase tied
-    by a chain of equalities (`Elastic`)."""
+    """The relaxed rows of one block, lb − s ≤ row ≤ ub + s (scaled rows), s the slack of the row's family and
+    phase (`Elastic`)."""
 
     block: ConstraintBlock
-    slack: ca.MX  # (n, 1): the slack of each row's phase
+    slack: ca.MX  # (n, 1): each row's slack (the copy at its point)
     rows: slice  # where its relaxed rows are in the NLP's g
 
 
@@ -62,51 +62,72 @@ class Relaxed:
 class Elastic:
     """The elastic relaxation of `GaitOcp`'s rows: lb − s ≤ row ≤ ub + s, s ≥ 0, and ρ Σ s added to the objective.
 
-    One slack per block and phase: the elastic optimum is the least uniform relaxation of each family in each
-    phase, a number with a meaning of its own (half the width of an empty window; how far a foothold is out of
-    reach). (One slack per row would make it an L1 relaxation, whose amounts are not unique: two one-sided rows of
-    an empty window need a total slack of its width, shared between them in any proportion.) The slack of a
-    phase is held as one copy per row, consecutive copies tied by s_r − s_r' = 0: a single variable in every
-    row of a phase would be a dense column of IPOPT's linear systems, which doubled the elastic solve's time per
-    iteration at 10 nodes per phase; the chain keeps them banded. A side with an infinite bound gets no relaxed
-    row: a one-sided row stays one row, a two-sided or equality row becomes two. Each slack starts at the largest
-    violation it relaxes at the initial guess (`starts`), so that IPOPT starts from a point that satisfies every
-    relaxed row."""
+    One slack per constraint family and phase: the elastic optimum is the least uniform relaxation of each family
+    in each phase (scaled rows), a number with a meaning of its own (half the width of an empty window; how far a
+    foothold is out of reach). (One slack per row would make it an L1 relaxation, whose amounts are not unique: two
+    one-sided rows of an empty window need a total slack of its width, shared between them in any proportion.)
+
+    The slack of a (family, phase) is held as one copy per constraint point, consecutive copies tied by
+    s_k − s_k' = 0, and shared by every row of the family at that point (the six joints' limits, the torque rows):
+    a single variable in every row of a phase would be a dense column of IPOPT's linear systems, which doubled the
+    elastic solve's time per iteration at 10 nodes per phase, while the rows of one point already share its
+    variables, so a copy there adds no coupling. One copy per row instead (as before) made the elastic problem of
+    a 60 mm ZMP margin 18650 rows and 8190 variables; per family and point it is 14 % and 45 % smaller.
+
+    A side with an infinite bound gets no relaxed row: a one-sided row stays one row, a two-sided or equality row
+    becomes two. Every copy starts at the largest violation its (family, phase) has at the initial guess
+    (`starts`), so that IPOPT starts from a point that satisfies every relaxed row."""
 
     penalty: float = ELASTIC_PENALTY
     slacks: list[Relaxed] = field(default_factory=list)
-    starts: list[tuple[ca.MX, ca.MX]] = field(default_factory=list)  # (variable, expression of its start value)
-    _first: list[ca.MX] = field(default_factory=list)  # one copy of each phase's slack: what is penalised
+    _copy: dict[tuple[str, int, float], ca.MX] = field(default_factory=dict)  # (family, phase, time) → its copy
+    _first: dict[tuple[str, int], ca.MX] = field(default_factory=dict)  # one copy per (family, phase): penalised
+    _last: dict[tuple[str, int], ca.MX] = field(default_factory=dict)  # the chain's end so far
+    _excess: dict[tuple[str, int], list[ca.MX]] = field(default_factory=dict)  # violations it relaxes
+    _variables: list[tuple[ca.MX, list[tuple[str, int]]]] = field(default_factory=list)  # and each entry's group
 
     def relax(self, block: ConstraintBlock, row: ca.MX, lower: np.ndarray, upper: np.ndarray,
               variables: Variables, rows: Rows) -> None:
-        slack = variables.add(f"slack_{block.family}", (block.size, 1), 0.0, np.inf, 0.0)
+        step = max(block.per_point, 1)
+        point = [(block.family, int(p), float(t)) for p, t in zip(block.phase[::step], block.time_s[::step])]
+        new = [key for key in dict.fromkeys(point) if key not in self._copy]
+        if new:
+            copies = variables.add(f"slack_{block.family}", (len(new), 1), 0.0, np.inf, 0.0)
+            chain = []
+            for i, key in enumerate(new):
+                group = key[:2]
+                if group in self._last:
+                    chain.append(copies[i] - self._last[group])
+                else:
+                    self._first[group] = copies[i]
+                self._copy[key], self._last[group] = copies[i], copies[i]
+            if chain:
+                rows.add(ca.vertcat(*chain), np.zeros(len(chain)), np.zeros(len(chain)))
+            self._variables.append((copies, [key[:2] for key in new]))
+        per_row = ca.vertcat(*[self._copy[point[r // step]] for r in range(block.size)])
         first = rows.size
         below, above = np.flatnonzero(np.isfinite(lower)), np.flatnonzero(np.isfinite(upper))
         if below.size:
             idx = below.tolist()
-            rows.add(row[idx] + slack[idx], lower[below], np.full(below.size, np.inf))
+            rows.add(row[idx] + per_row[idx], lower[below], np.full(below.size, np.inf))
         if above.size:
             idx = above.tolist()
-            rows.add(row[idx] - slack[idx], np.full(above.size, -np.inf), upper[above])
-        relaxed = slice(first, rows.size)
+            rows.add(row[idx] - per_row[idx], np.full(above.size, -np.inf), upper[above])
         finite = 1e30  # an infinite side never binds: a large number keeps the start's arithmetic free of inf − inf
         excess = ca.fmax(ca.DM(np.maximum(lower, -finite)) - row, row - ca.DM(np.minimum(upper, finite)))
-        start = ca.SX.zeros(block.size, 1) if isinstance(row, ca.SX) else ca.MX.zeros(block.size, 1)
         for phase in np.unique(block.phase):
-            members = np.flatnonzero(block.phase == phase)
-            group_start = ca.fmax(ca.mmax(excess[members.tolist()]), 0.0)
-            for k in members:
-                start[int(k)] = group_start
-            if members.size > 1:  # the chain: every copy equals the next one
-                chain = slack[members[1:].tolist()] - slack[members[:-1].tolist()]
-                rows.add(chain, np.zeros(members.size - 1), np.zeros(members.size - 1))
-            self._first.append(slack[int(members[0])])
-        self.starts.append((slack, start))
-        self.slacks.append(Relaxed(block, slack, relaxed))
+            members = np.flatnonzero(block.phase == phase).tolist()
+            self._excess.setdefault((block.family, int(phase)), []).append(ca.mmax(excess[members]))
+        self.slacks.append(Relaxed(block, per_row, slice(first, rows.size)))
+
+    @property
+    def starts(self) -> list[tuple[ca.MX, ca.MX]]:
+        """(variable, expression of its start value): each copy at its group's largest violation, or 0."""
+        start = {group: ca.fmax(ca.mmax(ca.vertcat(*parts)), 0.0) for group, parts in self._excess.items()}
+        return [(copies, ca.vertcat(*[start[group] for group in groups])) for copies, groups in self._variables]
 
     def objective(self, f: ca.MX) -> ca.MX:
-        return OBJECTIVE_WEIGHT * f + self.penalty * sum(self._first, 0.0)
+        return OBJECTIVE_WEIGHT * f + self.penalty * sum(self._first.values(), 0.0)
 
 
 @dataclass(frozen=True)

@@ -153,10 +153,11 @@ class OcpConfig:
     "Screened limit rows")."""
     limit_buffer_rad: float = 1e-3
     """Joint position limits tightened by this at the points, for the same reason [rad]."""
-    stall_iterations: int = 50
-    """Stop IPOPT when none of its last this many iterates came within 1e-2 (scaled rows) of feasibility, and let
-    the elastic problem decide whether the rows can hold (ocp/watchdog.py; every feasible case of
-    benchmarks/robustness.py was within 1.5e-3 after 17 iterations, the infeasible ones never below 2.6e-2). 0: off."""
+    stall_iterations: int = 30
+    """Stop IPOPT when none of its last this many iterates came within 1e-2 (scaled rows) of feasibility and none had
+    an objective below the start's, and let the elastic problem decide whether the rows can hold (ocp/watchdog.py:
+    the feasible solves of benchmarks/robustness.py and the shipped experiments, on four IPOPT paths, spent at most
+    19 such iterations in a row; the infeasible ones never came below 1.7e-2). 0: off."""
     divergence_factor: float = 1e4
     """Stop IPOPT when the objective or the largest row violation exceeds this many times its value at the start
     (floored at 1), or is not finite, and let the elastic problem decide (ocp/watchdog.py). 0: off."""

@@ -10,13 +10,19 @@ rows, as IPOPT sees them):
 
 - **stalled**: no iterate of the last `window` iterations came within `STALL_VIOLATION` of feasibility, and none
   had an objective below the start's: IPOPT keeps paying objective for feasibility and does not get it.
-  Measured on the 31 feasible and infeasible cases of `benchmarks/robustness.py` (every objective, grids of
-  4 to 16 nodes, from the baseline): every feasible solve had a row violation below 1e-2 within 17 iterations
-  and never spent 50 iterations in a row above 1.5e-3 afterwards, while the three infeasible ones never once
-  came below 2.6e-2 and their objective rose to 2–13 times the start's. A window of 50 stops those at iteration
-  50 (a window of 40 would also have stopped a feasible 3-2-1 leg order at iteration 66). The objective's part
-  keeps the free-schedule problems going (`schedule.py`: durations and footholds free), whose violation spends
-  50–80 iterations above 1e-2 while their objective falls to a fifth of the start's.
+  Measured on the iteration histories of the 31 feasible and infeasible cases of `benchmarks/robustness.py`
+  (every objective, grids of 4 to 16 nodes, from the baseline) and the shipped experiments, each on four IPOPT
+  paths (the defaults; `mu_init` 0.05; the adaptive barrier; MUMPS unscaled with the AMD order): no feasible solve
+  spent more than 19 iterations in a row both above 1e-2 and above the start's objective (τ² + peak + energy
+  with `mu_init` 0.05; most spent under 10), while the infeasible ones (a 60 mm ZMP margin at 4 and 10 nodes per
+  phase, the paper's trunk line with the ZMP rows, the shipped `optimal_swing` and `paper_baseline`) never once
+  came below 1.7e-2 nor below the start's objective, from their first iteration to IPOPT's own verdict 44–418
+  iterations later. A window of 30 stops those at iteration 29 or 30 and leaves the feasible ones a factor 1.6
+  (it was 50). The objective's part is what makes it safe: the violation alone stays above 1e-2 for 41
+  iterations in a row in a feasible 3-2-1 leg order at 4 nodes per phase, whose objective drops below the
+  start's, and for up to 66 in the free-schedule problems (`schedule.py`: durations and footholds free), whose
+  objective falls to a fifth of the start's. A feasible solve stopped by mistake is not lost: the elastic problem
+  finds it feasible and it is solved again from the feasible point.
 - **diverged**: the objective or the violation above `factor` times its value at the start (floored at 1), or
   not finite. The feasible solves never went above 63 times the start's objective or 7 times its violation;
   once a solve blows up it passes 1e4 within a few iterations (830 to 1.5e6 in 25).
@@ -38,7 +44,7 @@ STALL_VIOLATION = 1e-2  # scaled rows: 1 % of a row's physical scale
 class WatchdogRule:
     """The two rules' numbers (`ocp.stall_iterations`, `ocp.divergence_factor`); 0 switches a rule off."""
 
-    window: int = 50  # iterations
+    window: int = 30  # iterations
     factor: float = 1e4  # × the start's objective and violation
 
     def watch(self) -> Watchdog:
