@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from problems import ROBOT, config, transfer_schedule
+from tripod_opt.config.load import parse_config
 from tripod_opt.motion.gait import build_gait
 from tripod_opt.ocp.coarse import coarse_config, solve_coarse
 from tripod_opt.ocp.ipopt import NEAR_OPTIMUM_IPOPT, WARM_START_IPOPT
@@ -65,6 +66,29 @@ def test_the_fine_grid_from_the_coarse_optimum_starts_closer_and_solves_in_fewer
     assert max(fine.worst_violation.values()) <= 1e-7
     assert fine.cost_terms["tau_sq"] == pytest.approx(cold.cost_terms["tau_sq"], rel=0.05)
     assert fine.iterations < cold.iterations
+
+
+def test_with_free_durations_the_fine_grid_starts_on_the_schedule_the_coarse_optimum_chose():
+    """Durations free (6 s cycle), N = 4 from the N = 2 optimum: the fine problem's durations start where the coarse
+    optimum put them and its channels at the coarse motion on that schedule, far closer to its rows than the
+    baseline, and the small barrier is the monotone one (from that start the adaptive one of free schedules
+    stalled far from feasibility at 10 nodes per phase, whatever its mu_init)."""
+    table = {"gait": {"phases": transfer_schedule()}, "stability": {"zmp_margin_m": 0.005},
+             "ocp": {"nodes_per_phase": 4, "trunk": {"mode": "free"}, "timing": {"free": True},
+                     "ipopt": {"print_level": 0}}}
+    cfg = parse_config(table)
+    gait = build_gait(cfg.gait)
+    coarse = solve_coarse(ROBOT, gait, cfg, 2)
+    assert coarse.result.success
+    chosen = [p.duration_s for p in coarse.schedule.phases]
+    assert max(abs(a - p.duration_s) for a, p in zip(chosen, gait.phases)) > 0.1  # it moved the schedule
+    baseline = GaitOcp(ROBOT, gait, cfg)
+    started = GaitOcp(ROBOT, gait, cfg, start=(coarse.name, coarse.motion), near_optimum=True,
+                      start_gait=coarse.schedule)
+    np.testing.assert_allclose([p.duration_s for p in started.chosen_gait(started.x0).phases], chosen, atol=1e-7)
+    assert started.row_violation(started.x0) < 0.1 * baseline.row_violation(baseline.x0)
+    assert started.ipopt_options()["mu_strategy"] == "monotone"
+    assert started.solve().success
 
 
 def test_fatrop_solves_the_fine_grid_from_the_coarse_optimum():

@@ -155,6 +155,27 @@ def test_a_free_solution_s_schedule_stays_in_its_bounds_and_its_motion_on_it():
     np.testing.assert_allclose(build_gait(fixed.gait).footholds_m, chosen.footholds_m)
 
 
+def test_a_start_on_its_own_schedule_starts_the_free_problem_there():
+    """A free optimum as the start of the same problem (`start_gait` = the schedule it chose, as a coarse
+    start or the elastic problem's feasible point passes it): the free durations and footholds start at its
+    values and the channels at its motion, so the start is that optimum (every row holding as it did). Read on
+    the gait's own schedule instead, the same motion is misplaced in time (each phase's motion read at the
+    nominal switch times) and breaks the rows by more than 1 (scaled)."""
+    cfg = parse_config(_config(timing={"free": True}, footholds={"free": True}))
+    gait = build_gait(cfg.gait)
+    ocp = GaitOcp(ROBOT, gait, cfg)
+    result = ocp.solve()
+    assert result.success
+    chosen = ocp.chosen_gait(result.x)
+    assert max(abs(a.duration_s - b.duration_s) for a, b in zip(chosen.phases, gait.phases)) > 0.1
+    motion = ("the optimum", lambda t: ocp.trajectory(result.x, t))
+    again = GaitOcp(ROBOT, gait, cfg, start=motion, start_gait=chosen)
+    np.testing.assert_allclose(again.x0, result.x, atol=1e-6)  # IPOPT's bound relaxation, clipped back
+    assert again.row_violation(again.x0) <= 1e-6
+    misread = GaitOcp(ROBOT, gait, cfg, start=motion)
+    assert misread.row_violation(misread.x0) > 1.0
+
+
 @pytest.mark.parametrize(("ocp", "field", "reason"), [
     ({"trunk": {"mode": "paper"}, "timing": {"free": True}}, "ocp.timing.free", 'needs ocp.trunk.mode = "free"'),
     ({"footholds": {"free": True}, "constraints": {"grip": True}}, "ocp.footholds.free", "not with the grip family"),

@@ -398,11 +398,11 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
     from (primal and dual values); the study runner passes a neighbour's solution through them. `folder` is the
     results folder the run's files end up in (for the messages).
     """
-    coarse, near_optimum, first_start = None, False, start is None and warm is None
+    coarse, near_optimum, first_start, start_gait = None, False, start is None and warm is None, None
     if first_start and cfg.ocp.start == "coarse":
         coarse = _coarse_start(cfg, prep, log)
         if coarse.result.success:  # else the baseline, as without a coarse start
-            start, near_optimum = (coarse.name, coarse.motion), True
+            start, near_optimum, start_gait = (coarse.name, coarse.motion), True, coarse.schedule
     elif first_start and prep.start is not None:  # `ocp.start = "file"`, or a start the baseline cannot give
         start = prep.start
     log(f"building the OCP: {cfg.ocp.nodes_per_phase} nodes per phase, scheme {cfg.ocp.scheme}, "
@@ -415,7 +415,8 @@ def run_optimal(cfg: Config, prep: Prepared, log: Log, ipopt_log: Path | None = 
         if reused:
             log("the NLP of this shape is already built in this process: reusing it and its solvers")
     else:
-        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=near_optimum)
+        ocp = GaitOcp(prep.robot, prep.gait, cfg, start=start, progress=log, near_optimum=near_optimum,
+                      start_gait=start_gait)
     build_s = ocp.build_solver(warm=warm is not None)
     solver = "fatrop" if cfg.ocp.route == "fatrop" else "IPOPT"
     log(f"NLP: {ocp.x.numel()} variables, {ocp.g.numel()} constraints; {solver}'s solver "

@@ -25,7 +25,7 @@ from tripod_opt.checks.diagnose import Decision, decide
 from tripod_opt.config.sections import Config
 from tripod_opt.model.robot import Robot
 from tripod_opt.motion.gait import Gait
-from tripod_opt.motion.trajectory import Trajectory, retimed, sample_times
+from tripod_opt.motion.trajectory import Trajectory, sample_times
 from tripod_opt.ocp import continuation
 from tripod_opt.ocp.continuation import Continued
 from tripod_opt.ocp.problem import GaitOcp
@@ -33,7 +33,6 @@ from tripod_opt.ocp.result import Iteration, OcpResult
 
 FEASIBLE_START = "feasible point of the elastic problem"
 START_FILE = "start_optimal.npz"  # the feasible point of an unsolved run, in the results folder
-RETIME_DT_S = 1e-3  # a feasible point on another schedule is sampled this finely and read phase by phase
 
 CAPS = {"Maximum_Iterations_Exceeded": "its iteration limit (max_iter = {max_iter})",
         "Maximum_CpuTime_Exceeded": "its CPU time limit (max_cpu_time)",
@@ -82,10 +81,9 @@ def settle(robot: Robot, gait: Gait, cfg: Config, ocp: GaitOcp, result: OcpResul
     point_ocp, x = decision.point
     log(f"the problem is feasible: solving it once more, from the {decision.source}")
     started = time.perf_counter()
-    motion = functools.partial(point_ocp.trajectory, x)
-    if point_ocp.schedule.free_timing:  # the point runs on the schedule it chose: read it phase by phase
-        motion = retimed(motion(sample_times(point_ocp.chosen_gait(x), RETIME_DT_S)), gait)
-    again_ocp = GaitOcp(robot, gait, cfg, start=(FEASIBLE_START, motion), progress=log)
+    # the point runs on the schedule it chose (with free durations or footholds): the solve starts there
+    again_ocp = GaitOcp(robot, gait, cfg, start=(FEASIBLE_START, functools.partial(point_ocp.trajectory, x)),
+                        progress=log, start_gait=point_ocp.chosen_gait(x))
     again = again_ocp.solve(progress=progress)
     record["retry"] = {"from": decision.source, **_first(again), "seconds": time.perf_counter() - started}
     log(f"from the feasible point: {again.status} after {again.iterations} iterations")

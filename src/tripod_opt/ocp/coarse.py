@@ -48,8 +48,15 @@ class CoarseSolve:
 
     @property
     def motion(self) -> Motion:
+        """The coarse motion, t on its own schedule (`schedule`)."""
         ocp, x = self.ocp, self.result.x
         return lambda t: ocp.trajectory(x, t)
+
+    @property
+    def schedule(self) -> Gait:
+        """The schedule the coarse motion runs on: with free durations or footholds, the one it chose (the fine
+        problem starts there: `GaitOcp(start_gait=...)`), else the gait's."""
+        return self.ocp.chosen_gait(self.result.x)
 
     def record(self) -> dict:
         """The `coarse_start` entry of summary.json."""

@@ -44,7 +44,10 @@ WARM_START_IPOPT = {  # start from given primal and dual values, with the barrie
 # 46 from the baseline (docs/optimisation.md "Coarse-to-fine start").
 # Only for nearly feasible starts: from the screened optimum crossing a speed limit it cost 2 iterations and reached
 # a 9 % worse optimum. The fatrop route has its own value (stagewise.NEAR_OPTIMUM_FATROP).
-NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6}
+# The monotone barrier also with free durations or footholds (whose solves from the baseline use the adaptive one,
+# FREE_SCHEDULE_IPOPT): from the N = 3 optimum with durations free, N = 10 took 21 iterations to the optimum the
+# baseline start reaches, while the adaptive barrier, whatever its mu_init, stalled far from feasibility.
+NEAR_OPTIMUM_IPOPT = {"mu_init": 1e-6, "mu_strategy": "monotone"}
 
 # Free durations or footholds (`schedule.py`): IPOPT's adaptive barrier. From the baseline at 10 nodes per phase the
 # monotone one took 118 / 32 / 75 iterations (durations / footholds / both free), the adaptive one 83 / 25 / 76

@@ -84,22 +84,27 @@ def perturbed_baseline(robot: Robot, gait: Gait, knee_branch: Sequence[int], ble
     return motion
 
 
-def other_starts(ocp: GaitOcp, count: int, baseline: bool) -> list[tuple[str, Callable[[], Motion | None]]]:
-    """The `count` starts after the problem's own: (name, thunk building the motion; None is the baseline),
-    each built only when used. `baseline`: the problem's own start was not the baseline, so it comes first."""
+StartMotion = tuple[Motion, Gait | None]  # a start's motion and the schedule it runs on (None: the gait's own)
+
+
+def other_starts(ocp: GaitOcp, count: int, baseline: bool) -> list[tuple[str, Callable[[], StartMotion | None]]]:
+    """The `count` starts after the problem's own: (name, thunk building the motion and its schedule; None is the
+    baseline), each built only when used. `baseline`: the problem's own start was not the baseline, so it comes
+    first."""
     cfg, robot, gait = ocp.cfg, ocp.robot, ocp.gait
-    out: list[tuple[str, Callable[[], Motion | None]]] = [("baseline", lambda: None)] if baseline else []
+    out: list[tuple[str, Callable[[], StartMotion | None]]] = [("baseline", lambda: None)] if baseline else []
     coarse_nodes = max(COARSE_MIN_NODES, cfg.ocp.nodes_per_phase // 2)
     if coarse_nodes < cfg.ocp.nodes_per_phase:
-        def coarse() -> Motion:
-            return solve_coarse(robot, gait, cfg, coarse_nodes).motion
+        def coarse() -> StartMotion:  # on the schedule the coarse optimum chose, when it is free
+            solve = solve_coarse(robot, gait, cfg, coarse_nodes)
+            return solve.motion, solve.schedule
 
         out.append((start_name(coarse_nodes), coarse))
     seed = 1
     while len(out) < count:
-        def perturbed(seed: int = seed) -> Motion:
+        def perturbed(seed: int = seed) -> StartMotion:
             return perturbed_baseline(robot, gait, cfg.robot.knee_branch, cfg.baseline.blend_fraction, seed,
-                                      ocp.free_trunk)
+                                      ocp.free_trunk), None
 
         out.append((f"perturbed baseline (seed {seed})", perturbed))
         seed += 1
@@ -150,9 +155,10 @@ def solve_best_of(ocp: GaitOcp, first: OcpResult, count: int, log: Callable[[str
     for name, build in other_starts(ocp, count - 1, baseline=first.start != "baseline"):
         if log is not None:
             log(f"start {len(results) + 1} of {count}: {name}")
-        motion = build()
+        built = build()
         start_ocp = GaitOcp(ocp.robot, ocp.gait, ocp.cfg, bridge=ocp.bridge,
-                            start=None if motion is None else (name, motion))
+                            start=None if built is None else (name, built[0]),
+                            start_gait=None if built is None else built[1])
         result = start_ocp.solve()
         if log is not None:
             log(f"  {result.status} after {result.iterations} iterations, objective "

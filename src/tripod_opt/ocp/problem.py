@@ -92,14 +92,18 @@ class GaitOcp:
     baseline as the initial guess (`warmstart.from_motion`), e.g. a solution of
     another grid or objective resampled with its `trajectory`; `near_optimum`
     says that motion is an optimum of a neighbouring problem, so IPOPT starts
-    with a small barrier parameter (`NEAR_OPTIMUM_IPOPT`).
+    with a small barrier parameter (`NEAR_OPTIMUM_IPOPT`). With free durations
+    or footholds, `start_gait` is the schedule that motion runs on (a coarse
+    optimum's `chosen_gait`): the free durations and footholds start at its
+    values, inside their bounds, and the motion is read phase by phase on it;
+    without one the start runs on `gait`'s own schedule.
     """
 
     def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
                  relaxation: Relaxation | None = None,
                  catalogue: tuple[type[ConstraintFamily], ...] = CATALOGUE,
                  start: tuple[str, Motion] | None = None, progress: Callable[[str], None] | None = None,
-                 near_optimum: bool = False):
+                 near_optimum: bool = False, start_gait: Gait | None = None):
         stage = _Stages(progress)
         self.robot, self.gait, self.cfg = robot, gait, cfg
         self.near_optimum = near_optimum and start is not None
@@ -119,6 +123,8 @@ class GaitOcp:
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.schedule = Schedule.from_config(cfg, gait)  # durations and footholds, when they are variables
         self.grid = self.transcription.points(gait)
+        self.start_gait = start_gait if start is not None and self.schedule.free else None
+        self.schedule.start_gait = self.start_gait
         self.guess = self._initial_guess(start)
         stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
@@ -143,13 +149,14 @@ class GaitOcp:
 
     # --- step 0: the warm start ------------------------------------------------------------
 
-    def _channel_specs(self) -> dict[ChannelId, ChannelSpec]:
+    def _channel_specs(self, timing: Gait | None = None) -> dict[ChannelId, ChannelSpec]:
         """The channels and their grids: in physical time, the trunk over the cycle and each swing over its phase;
-        with free timing (`schedule.py`) each phase's trunk and swing on the phase's normalised time."""
+        with free timing (`schedule.py`) each phase's trunk and swing on the phase's normalised time, which starts
+        and lasts as in `timing` (the gait's own schedule unless given: a start's)."""
         specs = {}
         if self.schedule.free_timing:
             unit = self.transcription.unit_grid()
-            for phase in self.gait.phases:
+            for phase in (timing or self.gait).phases:
                 timing = {"start_s": phase.start_s, "duration_s": phase.duration_s}
                 specs[ChannelId(phase.index, trunk=True)] = ChannelSpec(unit, slice(0, BASE_DOF), False, **timing)
                 if phase.is_swing:
@@ -165,7 +172,9 @@ class GaitOcp:
 
     def _initial_guess(self, start: tuple[str, Motion] | None) -> InitialGuess:
         if start is not None:
-            return from_motion(self.robot, self.gait, start[1], self._channel_specs(), self.grid, start[0])
+            on = self.start_gait or self.gait  # the schedule the start's motion runs on
+            grid = self.grid if on is self.gait else self.transcription.points(on)
+            return from_motion(self.robot, on, start[1], self._channel_specs(on), grid, start[0])
         return from_baseline(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,
                              self._channel_specs(), self.grid)
 

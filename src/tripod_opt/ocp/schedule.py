@@ -49,6 +49,7 @@ class Schedule:
     box_half_m: np.ndarray = field(default_factory=lambda: np.zeros((3, 2)))
     durations: ca.SX | None = None  # (K, 1) scaled, once `add_variables` ran
     feet: ca.SX | None = None  # (6, 1) scaled footholds at t = 0
+    start_gait: Gait | None = None  # the schedule the free parts start at (a start's own); None: the gait's
 
     @classmethod
     def from_config(cls, cfg: Config, gait: Gait) -> Schedule:
@@ -72,16 +73,18 @@ class Schedule:
 
     def add_variables(self, add) -> None:
         """Create the free parts with `add(name, shape, lower, upper, init)` (physical bounds, scaled storage)."""
+        start = self.start_gait or self.gait
         if self.free_timing:
             lo, hi = np.array(self.duration_bounds_s, dtype=float).T
-            nominal = np.array([p.duration_s for p in self.gait.phases])
-            column = (np.vstack([lo, hi, np.clip(nominal, lo, hi)]) / DURATION_SCALE_S)[:, :, None]
-            self.durations = add("phase_durations", (nominal.size, 1), *column)
-        if self.free_feet:
+            initial = np.array([p.duration_s for p in start.phases])
+            column = (np.vstack([lo, hi, np.clip(initial, lo, hi)]) / DURATION_SCALE_S)[:, :, None]
+            self.durations = add("phase_durations", (initial.size, 1), *column)
+        if self.free_feet:  # the box is around the gait's own footholds, whatever the start
             nominal = self.gait.footholds_m.ravel()
             half = self.box_half_m.ravel()
+            initial = np.clip(start.footholds_m.ravel(), nominal - half, nominal + half)
             self.feet = add("footholds", (N_FEET, 1), ((nominal - half) / FOOTHOLD_SCALE_M)[:, None],
-                            ((nominal + half) / FOOTHOLD_SCALE_M)[:, None], (nominal / FOOTHOLD_SCALE_M)[:, None])
+                            ((nominal + half) / FOOTHOLD_SCALE_M)[:, None], (initial / FOOTHOLD_SCALE_M)[:, None])
 
     def rows(self) -> list[tuple[ca.SX, np.ndarray, np.ndarray]]:
         """(expr, lower, upper) rows of the schedule itself, in seconds: the cycle's sum."""
