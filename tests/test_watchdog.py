@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
 from problems import build, transfer_schedule
-from tripod_opt.ocp.watchdog import STALL_VIOLATION, WatchdogRule
+from tripod_opt.ocp.problem import GaitOcp
+from tripod_opt.ocp.watchdog import FREE_SCHEDULE_STALL_FACTOR, STALL_VIOLATION, WatchdogRule
 
 
 def _run(rule: WatchdogRule, history: list[tuple[float, float]]) -> tuple[int | None, str]:
@@ -70,3 +72,15 @@ def test_a_solve_the_watchdog_stops_says_so():
     # interior) is at or below the start's objective
     assert result.iterations <= ocp.cfg.ocp.stall_iterations
     assert result.row_violation > STALL_VIOLATION
+
+
+def test_free_schedules_get_a_longer_window():
+    """With free durations (or footholds) the stall window is FREE_SCHEDULE_STALL_FACTOR times the configured one:
+    their feasible solves look stalled for up to 32 iterations in a row on other barrier paths."""
+    fixed = build(nodes=3, trunk="free", margin=0.005, phases=transfer_schedule())
+    cfg = fixed.cfg
+    free_cfg = dataclasses.replace(cfg, ocp=dataclasses.replace(
+        cfg.ocp, timing=dataclasses.replace(cfg.ocp.timing, free=True)))
+    free = GaitOcp(fixed.robot, fixed.gait, free_cfg)
+    assert fixed.watchdog_rule().window == cfg.ocp.stall_iterations
+    assert free.watchdog_rule().window == FREE_SCHEDULE_STALL_FACTOR * cfg.ocp.stall_iterations

@@ -157,7 +157,8 @@ class OcpConfig:
     """Stop IPOPT when none of its last this many iterates came within 1e-2 (scaled rows) of feasibility and none had
     an objective below the start's, and let the elastic problem decide whether the rows can hold (ocp/watchdog.py:
     the feasible solves of benchmarks/robustness.py and the shipped experiments, on four IPOPT paths, spent at most
-    19 such iterations in a row; the infeasible ones never came below 1.7e-2). 0: off."""
+    19 such iterations in a row; the infeasible ones never came below 1.7e-2). Doubled with free durations or
+    footholds, whose feasible solves spent up to 32 in a row with other barrier strategies. 0: off."""
     divergence_factor: float = 1e4
     """Stop IPOPT when the objective or the largest row violation exceeds this many times its value at the start
     (floored at 1), or is not finite, and let the elastic problem decide (ocp/watchdog.py). 0: off."""

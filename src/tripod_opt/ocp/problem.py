@@ -65,7 +65,7 @@ from tripod_opt.ocp.schedule import TIMING_ROWS, Schedule
 from tripod_opt.ocp.stagewise import build_stagewise, solve_stagewise
 from tripod_opt.ocp.transcription import Scheme, Transcription
 from tripod_opt.ocp.warmstart import ChannelSpec, InitialGuess, Motion, from_baseline, from_motion
-from tripod_opt.ocp.watchdog import WatchdogRule
+from tripod_opt.ocp.watchdog import FREE_SCHEDULE_STALL_FACTOR, WatchdogRule
 
 
 class _Stages:
@@ -576,8 +576,10 @@ class GaitOcp:
         return time.perf_counter() - start
 
     def watchdog_rule(self) -> WatchdogRule:
-        """When IPOPT is stopped early (`watchdog.py`): `ocp.stall_iterations` and `ocp.divergence_factor`."""
-        return WatchdogRule(self.cfg.ocp.stall_iterations, self.cfg.ocp.divergence_factor)
+        """When IPOPT is stopped early (`watchdog.py`): `ocp.stall_iterations`, `FREE_SCHEDULE_STALL_FACTOR` times
+        that with free durations or footholds, and `ocp.divergence_factor`."""
+        window = self.cfg.ocp.stall_iterations * (FREE_SCHEDULE_STALL_FACTOR if self.schedule.free else 1)
+        return WatchdogRule(window, self.cfg.ocp.divergence_factor)
 
     def _solver(self, options: dict) -> tuple:
         """nlpsol for these IPOPT options, built once and kept (with the callbacks it must outlive). Every solver

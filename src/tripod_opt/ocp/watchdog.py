@@ -21,8 +21,10 @@ rows, as IPOPT sees them):
   (it was 50). The objective's part is what makes it safe: the violation alone stays above 1e-2 for 41
   iterations in a row in a feasible 3-2-1 leg order at 4 nodes per phase, whose objective drops below the
   start's, and for up to 66 in the free-schedule problems (`schedule.py`: durations and footholds free), whose
-  objective falls to a fifth of the start's. A feasible solve stopped by mistake is not lost: the elastic problem
-  finds it feasible and it is solved again from the feasible point.
+  objective falls to a fifth of the start's. Those free-schedule solves get twice the window
+  (`FREE_SCHEDULE_STALL_FACTOR`): on other barrier paths than the package's they looked stalled for up to 32
+  iterations in a row. A feasible solve stopped by mistake is not lost: the elastic problem finds it feasible and
+  it is solved again from the feasible point.
 - **diverged**: the objective or the violation above `factor` times its value at the start (floored at 1), or
   not finite. The feasible solves never went above 63 times the start's objective or 7 times its violation;
   once a solve blows up it passes 1e4 within a few iterations (830 to 1.5e6 in 25).
@@ -38,6 +40,10 @@ from collections import deque
 from dataclasses import dataclass
 
 STALL_VIOLATION = 1e-2  # scaled rows: 1 % of a row's physical scale
+# The window with free durations or footholds (`GaitOcp.watchdog_rule`): their feasible solves spent up to 18
+# stalled-looking iterations in a row on the package's path (the adaptive barrier), but 26–32 with the monotone
+# barrier or the probing and LOQO oracles, which a window of 30 would stop; 60 leaves those a factor 1.9.
+FREE_SCHEDULE_STALL_FACTOR = 2
 
 
 @dataclass(frozen=True)
