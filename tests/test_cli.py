@@ -229,7 +229,7 @@ def _digests(folder: Path) -> dict[str, str]:
             for f in sorted(folder.rglob("*")) if f.is_file()}
 
 
-def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path):
+def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path, terminal_sigint):
     """SIGINT once IPOPT iterates: exit 130 at once, the previous results byte for byte, no staging folder."""
     path = _write(tmp_path, SMALL_OPTIMUM.replace("print_level = 0", "print_level = 0\nmax_iter = 3000"))
     previous = tmp_path / "results" / "small"
@@ -241,7 +241,7 @@ def test_ctrl_c_during_ipopt_exits_130_and_keeps_the_previous_results(tmp_path):
            "PYTHONPATH": str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     proc = subprocess.Popen([sys.executable, "-m", "tripod_opt.cli", "run", str(path), "--results-dir",
                              str(tmp_path / "results")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env)
+                            env=env, preexec_fn=terminal_sigint)
     seen = []
     for line in proc.stdout:
         seen.append(line)
@@ -289,7 +289,7 @@ def test_an_iteration_cap_is_reported_as_such_and_the_next_run_starts_from_its_f
     assert solver["start"] == "file start_optimal.npz" and solver["outcome"] == "solved"
 
 
-def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_path, monkeypatch):
+def test_ctrl_c_while_a_results_folder_is_swapped_in_comes_after_the_swap(tmp_path, monkeypatch, terminal_sigint):
     """SIGINT between the renames would leave neither the old nor the new folder: it is held back until the
     swap is done, then raised."""
     final = tmp_path / "results" / "exp"

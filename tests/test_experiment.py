@@ -152,7 +152,7 @@ def test_a_margin_broken_between_the_points_is_re_solved_until_it_holds(resolved
     assert min(margins) >= 0.005 - 1e-6
 
 
-def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler():
+def test_ctrl_c_in_a_solve_raises_at_once_and_restores_the_handler(terminal_sigint):
     """SIGINT inside IPOPT's iterations: the solve raises KeyboardInterrupt (not a failed result), no further
     iteration runs, Python's handler is back afterwards and the same problem solves again."""
     cfg = parse_config({"gait": {"phases": PHASES},

@@ -2,26 +2,21 @@
 
 What is optimised (docs/optimisation.md has the equations):
 
-- the channels (`channels.py`): the trunk pose over the whole cycle when the
-  trunk is ``free`` (the paper's line when it is ``paper``), and the two
-  joint angles of each swing leg over its swing phase;
-- the stance legs are not variables: their angles are the closed-form IK of
-  their footholds (`motion.assembly`), so a stance foot cannot slip;
+- the channels (`channels.py`): the trunk pose over the whole cycle when the trunk is ``free`` (the paper's line
+  when it is ``paper``), and the two joint angles of each swing leg over its swing phase;
+- the stance legs are not variables: their angles are the closed-form IK of their footholds (`motion.assembly`),
+  so a stance foot cannot slip;
 - the contact forces λ of the stance feet at every constraint point.
 
-`GaitOcp` builds the NLP in four named steps — variables (channels and
-forces), points (the full motion and τ_full = rnea − Σ Jᵀλ from the bridge
-at the transcription's constraint points), constraints (collocation
-continuity and the enabled families of `constraints.py`, optionally
-transformed by a relaxation) and objective (the weighted terms of
-`costs.py`) — and solves it with IPOPT.
+`GaitOcp` builds the NLP in four named steps — variables (channels and forces), points (the full motion and
+τ_full = rnea − Σ Jᵀλ from the bridge at the transcription's constraint points), constraints (collocation
+continuity and the enabled families of `constraints.py`, optionally transformed by a relaxation) and objective
+(the weighted terms of `costs.py`) — and solves it with IPOPT.
 
-Scaling (docs/model.md "Numerical notes"): decision variables are stored in
-units of 1 cm, 0.1 rad (trunk yaw), 1 rad (joints) and the robot's weight
-(forces); every constraint row is divided by its physical scale; the
+Scaling (docs/model.md "Numerical notes"): decision variables are stored in units of 1 cm, 0.1 rad (trunk yaw),
+1 rad (joints) and the robot's weight (forces); every constraint row is divided by its physical scale; the
 objective is divided by its value at the warm start.
 """
-
 from __future__ import annotations
 
 import copy
@@ -85,18 +80,14 @@ class _Stages:
 class GaitOcp:
     """The NLP of `gait` from `cfg.ocp`; `solve()` runs IPOPT; `trajectory()` resamples a solution.
 
-    `relaxation` (the elastic diagnosis) transforms every row of the families
-    that are not `hard`. `catalogue` lists the constraint-family classes
-    (default: `constraints.CATALOGUE`); each enabled one in `[ocp.constraints]`
-    is imposed. `start` = (name, motion t ↦ Trajectory) replaces the
-    baseline as the initial guess (`warmstart.from_motion`), e.g. a solution of
-    another grid or objective resampled with its `trajectory`; `near_optimum`
-    says that motion is an optimum of a neighbouring problem, so IPOPT starts
-    with a small barrier parameter (`NEAR_OPTIMUM_IPOPT`). With free durations
-    or footholds, `start_gait` is the schedule that motion runs on (a coarse
-    optimum's `chosen_gait`): the free durations and footholds start at its
-    values, inside their bounds, and the motion is read phase by phase on it;
-    without one the start runs on `gait`'s own schedule.
+    `relaxation` (the elastic diagnosis) transforms every row of the families that are not `hard`. `catalogue`
+    lists the constraint-family classes (default: `constraints.CATALOGUE`); each enabled one in
+    `[ocp.constraints]` is imposed. `start` = (name, motion t ↦ Trajectory) replaces the baseline as the initial
+    guess (`warmstart.from_motion`), e.g. a solution of another grid or objective resampled with its `trajectory`;
+    `near_optimum` says that motion is an optimum of a neighbouring problem, so IPOPT starts with a small barrier
+    parameter (`NEAR_OPTIMUM_IPOPT`). With free durations or footholds, `start_gait` is the schedule that motion
+    runs on (a coarse optimum's `chosen_gait`): the free durations and footholds start at its values, inside
+    their bounds, and the motion is read phase by phase on it; without one the start runs on `gait`'s own schedule.
     """
 
     def __init__(self, robot: Robot, gait: Gait, cfg: Config, bridge: PinocchioBridge | None = None,
@@ -123,8 +114,7 @@ class GaitOcp:
         self.free_trunk = cfg.ocp.trunk.mode == "free"
         self.schedule = Schedule.from_config(cfg, gait)  # durations and footholds, when they are variables
         self.grid = self.transcription.points(gait)
-        self.start_gait = start_gait if start is not None and self.schedule.free else None
-        self.schedule.start_gait = self.start_gait
+        self.start_gait = self.schedule.start_gait = start_gait if start is not None and self.schedule.free else None
         self.guess = self._initial_guess(start)
         stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
