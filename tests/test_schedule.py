@@ -128,10 +128,16 @@ def test_with_every_bound_collapsed_free_timing_reproduces_the_fixed_optimum():
     np.testing.assert_allclose(chosen.footholds_m, gait.footholds_m, atol=1e-12)
 
 
-def test_a_free_solution_s_schedule_stays_in_its_bounds_and_its_motion_on_it():
+@pytest.fixture(scope="module")
+def free_optimum():
+    """Durations and footholds free (fixed cycle), solved: (config, problem, result)."""
     cfg = parse_config(_config(timing={"free": True}, footholds={"free": True}))
     ocp = GaitOcp(ROBOT, build_gait(cfg.gait), cfg)
-    result = ocp.solve()
+    return cfg, ocp, ocp.solve()
+
+
+def test_a_free_solution_s_schedule_stays_in_its_bounds_and_its_motion_on_it(free_optimum):
+    cfg, ocp, result = free_optimum
     assert result.success
     chosen = ocp.chosen_gait(result.x)
     assert sum(p.duration_s for p in chosen.phases) == pytest.approx(cfg.gait.cycle_s, abs=1e-9)  # a fixed cycle
@@ -155,16 +161,14 @@ def test_a_free_solution_s_schedule_stays_in_its_bounds_and_its_motion_on_it():
     np.testing.assert_allclose(build_gait(fixed.gait).footholds_m, chosen.footholds_m)
 
 
-def test_a_start_on_its_own_schedule_starts_the_free_problem_there():
+def test_a_start_on_its_own_schedule_starts_the_free_problem_there(free_optimum):
     """A free optimum as the start of the same problem (`start_gait` = the schedule it chose, as a coarse
     start or the elastic problem's feasible point passes it): the free durations and footholds start at its
     values and the channels at its motion, so the start is that optimum (every row holding as it did). Read on
     the gait's own schedule instead, the same motion is misplaced in time (each phase's motion read at the
     nominal switch times) and breaks the rows by more than 1 (scaled)."""
-    cfg = parse_config(_config(timing={"free": True}, footholds={"free": True}))
-    gait = build_gait(cfg.gait)
-    ocp = GaitOcp(ROBOT, gait, cfg)
-    result = ocp.solve()
+    cfg, ocp, result = free_optimum
+    gait = ocp.gait
     assert result.success
     chosen = ocp.chosen_gait(result.x)
     assert max(abs(a.duration_s - b.duration_s) for a, b in zip(chosen.phases, gait.phases)) > 0.1
