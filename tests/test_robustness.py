@@ -28,7 +28,13 @@ def test_the_suite_is_varied_enough():
     assert len({c.name for c in robustness.CASES}) == len(robustness.CASES)
 
 
-@pytest.mark.parametrize("case", FAST, ids=[c.name for c in FAST])
+# fast_energy is the one slow case (about 240 IPOPT iterations, 15 s: docs/optimisation.md "Why energy objectives
+# still take hundreds of iterations"): it runs with the end-to-end checks (`make test-slow`)
+SLOW_FAST = {"fast_energy"}
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.name in SLOW_FAST else c for c in FAST],
+                         ids=[c.name for c in FAST])
 def test_fast_case(case):
     """What the tool promises for each case: solved with the margin held (exit 0), infeasible with the culprit
     named (exit 1), or bad input naming the field (exit 2); never IPOPT's own status string."""
