@@ -17,6 +17,7 @@ Scaling (docs/model.md "Numerical notes"): decision variables are stored in unit
 1 rad (joints) and the robot's weight (forces); every constraint row is divided by its physical scale; the
 objective is divided by its value at the warm start.
 """
+
 from __future__ import annotations
 
 import copy
@@ -112,9 +113,8 @@ class GaitOcp:
                              if is_enabled(cfg, f) and f.name not in self.screened)
         self.bridge = bridge or PinocchioBridge(robot, hessian=cfg.ocp.hessian == "exact")
         self.free_trunk = cfg.ocp.trunk.mode == "free"
-        self.schedule = Schedule.from_config(cfg, gait)  # durations and footholds, when they are variables
+        self.schedule = Schedule.from_config(cfg, gait, start_gait if start else None)  # the free durations, feet
         self.grid = self.transcription.points(gait)
-        self.start_gait = self.schedule.start_gait = start_gait if start is not None and self.schedule.free else None
         self.guess = self._initial_guess(start)
         stage(f"initial guess ({self.guess.source}) at {self.grid.size} constraint points")
         variables, rows = Variables(self.sym), Rows()
@@ -139,14 +139,14 @@ class GaitOcp:
 
     # --- step 0: the warm start ------------------------------------------------------------
 
-    def _channel_specs(self, timing: Gait | None = None) -> dict[ChannelId, ChannelSpec]:
+    def _channel_specs(self, on: Gait | None = None) -> dict[ChannelId, ChannelSpec]:
         """The channels and their grids: in physical time, the trunk over the cycle and each swing over its phase;
         with free timing (`schedule.py`) each phase's trunk and swing on the phase's normalised time, which starts
-        and lasts as in `timing` (the gait's own schedule unless given: a start's)."""
+        and lasts as in the schedule `on` (the gait's own unless given: a start's)."""
         specs = {}
         if self.schedule.free_timing:
             unit = self.transcription.unit_grid()
-            for phase in (timing or self.gait).phases:
+            for phase in (on or self.gait).phases:
                 timing = {"start_s": phase.start_s, "duration_s": phase.duration_s}
                 specs[ChannelId(phase.index, trunk=True)] = ChannelSpec(unit, slice(0, BASE_DOF), False, **timing)
                 if phase.is_swing:
@@ -162,7 +162,7 @@ class GaitOcp:
 
     def _initial_guess(self, start: tuple[str, Motion] | None) -> InitialGuess:
         if start is not None:
-            on = self.start_gait or self.gait  # the schedule the start's motion runs on
+            on = self.schedule.start_gait or self.gait  # the schedule the start's motion runs on
             grid = self.grid if on is self.gait else self.transcription.points(on)
             return from_motion(self.robot, on, start[1], self._channel_specs(on), grid, start[0])
         return from_baseline(self.robot, self.gait, self.cfg.robot.knee_branch, self.cfg.baseline.blend_fraction,

@@ -52,13 +52,15 @@ class Schedule:
     start_gait: Gait | None = None  # the schedule the free parts start at (a start's own); None: the gait's
 
     @classmethod
-    def from_config(cls, cfg: Config, gait: Gait) -> Schedule:
+    def from_config(cls, cfg: Config, gait: Gait, start_gait: Gait | None = None) -> Schedule:
+        """The schedule of `cfg` on `gait`; `start_gait` (kept only when something is free) is where it starts."""
         t, f = cfg.ocp.timing, cfg.ocp.footholds
         top = t.cycle_bounds_s[1]
         if t.min_speed_m_s > 0:
             top = min(top, gait.stride_m / t.min_speed_m_s)
         return cls(gait, t.free, f.free, tuple(phase_duration_bounds(cfg)) if t.free else (), t.cycle,
-                   (t.cycle_bounds_s[0], top), np.array(f.box_half_m, dtype=float))
+                   (t.cycle_bounds_s[0], top), np.array(f.box_half_m, dtype=float),
+                   start_gait=start_gait if t.free or f.free else None)
 
     @property
     def free(self) -> bool:
